@@ -1,0 +1,157 @@
+"""The one Trajectory type: every engine's result, in the paper's coordinates.
+
+Columns (SI, radians): ``t, q1, q2, q3, q4, q5, q7, u1, u2, u3`` and then named diagnostics
+(``energy`` T + V and ``jacobi`` h in J; for engines also ``slip`` m/s, ``penetration`` m,
+constraint residuals, ...). ``meta`` carries the provenance: engine and version, settings,
+scenario, stop reason, timing, commit and machine.
+
+CSV layout: the first line is ``# gyrowheel-trajectory <json meta>``, the second the column
+names, then one row per sample. Read it back with :meth:`Trajectory.read_csv`, or with
+``numpy.genfromtxt(f, delimiter=",", names=True, comments="#")`` /
+``pandas.read_csv(f, comment="#")``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Trajectory", "STATE_COLUMNS", "write_atomic", "Stop"]
+
+STATE_COLUMNS = ("t", "q1", "q2", "q3", "q4", "q5", "q7", "u1", "u2", "u3")
+MAGIC = "# gyrowheel-trajectory "
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Why a run ended: ``end`` (reached the duration), ``fall`` (|q2| reached the scenario's
+    fall angle), ``domain`` (cos q2 -> 0 or a non-finite state), ``error`` (the engine failed)."""
+
+    reason: str
+    t: float
+    message: str = ""
+
+    def as_dict(self) -> dict:
+        return {"reason": self.reason, "t": self.t, "message": self.message}
+
+
+@dataclass
+class Trajectory:
+    t: np.ndarray  # (N,) s
+    q: np.ndarray  # (N, 6): q1, q2, q3, q4, q5, q7
+    u: np.ndarray  # (N, 3): u1, u2, u3
+    extra: dict = field(default_factory=dict)  # name -> (N,) array
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, dtype=float)
+        self.q = np.asarray(self.q, dtype=float).reshape(-1, 6)
+        self.u = np.asarray(self.u, dtype=float).reshape(-1, 3)
+        n = self.t.shape[0]
+        if self.q.shape[0] != n or self.u.shape[0] != n:
+            raise ValueError("Trajectory: t, q and u must have the same number of rows")
+        for k, v in list(self.extra.items()):
+            v = np.asarray(v, dtype=float)
+            if v.shape != (n,):
+                raise ValueError(f"Trajectory: extra column {k!r} must have shape ({n},)")
+            self.extra[k] = v
+
+    # access by name --------------------------------------------------------------------
+    @property
+    def columns(self) -> tuple:
+        return STATE_COLUMNS + tuple(self.extra)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "t":
+            return self.t
+        if name in STATE_COLUMNS:
+            i = STATE_COLUMNS.index(name)
+            return self.q[:, i - 1] if i <= 6 else self.u[:, i - 7]
+        if name in self.extra:
+            return self.extra[name]
+        raise KeyError(f"no column {name!r}; columns: {', '.join(self.columns)}")
+
+    def __len__(self) -> int:
+        return self.t.shape[0]
+
+    @property
+    def stop(self) -> Stop:
+        s = self.meta.get("stop") or {"reason": "end", "t": float(self.t[-1]) if len(self) else 0.0}
+        return Stop(s["reason"], s["t"], s.get("message", ""))
+
+    @property
+    def engine(self) -> str:
+        return self.meta.get("engine", "?")
+
+    def table(self) -> np.ndarray:
+        cols = [self.t[:, None], self.q, self.u] + [v[:, None] for v in self.extra.values()]
+        return np.hstack(cols)
+
+    # CSV ----------------------------------------------------------------------------------
+    def to_csv_text(self) -> str:
+        buf = io.StringIO()
+        buf.write(MAGIC + json.dumps(_jsonable(self.meta), sort_keys=True) + "\n")
+        buf.write(",".join(self.columns) + "\n")
+        np.savetxt(buf, self.table(), delimiter=",", fmt="%.17g")
+        return buf.getvalue()
+
+    def write_csv(self, path) -> Path:
+        return write_atomic(path, self.to_csv_text())
+
+    @classmethod
+    def read_csv(cls, path) -> "Trajectory":
+        path = Path(path)
+        with open(path) as fh:
+            first = fh.readline()
+            if not first.startswith(MAGIC):
+                raise ValueError(f"{path}: not a gyrowheel trajectory (first line must start with {MAGIC.strip()!r})")
+            meta = json.loads(first[len(MAGIC):])
+            names = fh.readline().strip().split(",")
+            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+        if tuple(names[:10]) != STATE_COLUMNS:
+            raise ValueError(f"{path}: the columns must start with {','.join(STATE_COLUMNS)}")
+        if data.shape[0] == 0:
+            data = np.zeros((0, len(names)))
+        extra = {n: data[:, i] for i, n in enumerate(names) if i >= 10}
+        return cls(t=data[:, 0], q=data[:, 1:7], u=data[:, 7:10], extra=extra, meta=meta)
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return [_jsonable(v) for v in x.tolist()]
+    if isinstance(x, (np.floating,)):
+        x = float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    return x
+
+
+def write_atomic(path, text: str) -> Path:
+    """Write a file so that it either appears whole or not at all."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
