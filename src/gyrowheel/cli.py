@@ -154,18 +154,25 @@ def cmd_codegen(args) -> int:
 
 def cmd_models(args) -> int:
     from . import models
+    from .trajectory import write_atomic
 
     root = Path(args.root)
+    gens = models.available()
+    if args.only:
+        unknown = [o for o in args.only if o not in models.GENERATED]
+        if unknown:
+            raise CLIError(f"--only {unknown[0]!r}: not a generated model; known: {', '.join(models.GENERATED)}")
+        gens = {k: v for k, v in gens.items() if k in args.only}
     if args.check:
         bad = 0
-        for path, fn in models.available().items():
+        for path, fn in gens.items():
             f = root / path
             if not f.is_file() or f.read_text() != fn(models.PAPER):
                 print(f"{f}: differs from the generated model; run `gyrowheel models`")
                 bad += 1
         return 1 if bad else 0
-    for p in models.write_all(root):
-        print(p)
+    for path, fn in gens.items():
+        print(write_atomic(root / path, fn(models.PAPER)))
     return 0
 
 
@@ -234,6 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Write models/mjcf and models/urdf from gyrowheel.params (the paper's values).")
     p.add_argument("--root", default=".", help="repository root (default: the current directory)")
     p.add_argument("--check", action="store_true", help="only compare; exit 1 if a file differs")
+    p.add_argument("--only", action="append", metavar="PATH", help="only this file (repeatable), e.g. models/mjcf/scene.xml")
     p.set_defaults(func=cmd_models)
 
     try:
