@@ -21,7 +21,7 @@ demo: venv
 	$(BIN)/gyrowheel demo --out $(OUT)
 
 test: venv
-	$(BIN)/python -m pytest -q
+	GYROWHEEL_REQUIRE_ENGINES=1 $(BIN)/python -m pytest -q
 
 models: venv
 	$(BIN)/gyrowheel models
