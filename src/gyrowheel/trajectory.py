@@ -7,7 +7,7 @@ scenario, stop reason, timing, commit and machine.
 
 CSV layout: the first line is ``# gyrowheel-trajectory <json meta>``, the second the column
 names, then one row per sample. Read it back with :meth:`Trajectory.read_csv`, or with
-``numpy.genfromtxt(f, delimiter=",", names=True, comments="#")`` /
+``numpy.genfromtxt(f, delimiter=",", names=True, skip_header=1)`` /
 ``pandas.read_csv(f, comment="#")``.
 """
 

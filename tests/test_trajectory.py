@@ -1,0 +1,59 @@
+"""Trajectory CSV round trip, atomic writes, and the model files' sync with the parameters."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gyrowheel import models
+from gyrowheel.trajectory import Trajectory, write_atomic
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_csv_round_trip(tmp_path):
+    rng = np.random.default_rng(1)
+    tr = Trajectory(t=np.linspace(0, 1, 7), q=rng.normal(size=(7, 6)), u=rng.normal(size=(7, 3)),
+                    extra={"slip": rng.normal(size=7)}, meta={"engine": "x", "stop": {"reason": "fall", "t": 1.0},
+                                                              "nan": float("nan")})
+    p = tr.write_csv(tmp_path / "a.csv")
+    back = Trajectory.read_csv(p)
+    np.testing.assert_array_equal(back.q, tr.q)  # %.17g is exact for doubles
+    np.testing.assert_array_equal(back["slip"], tr["slip"])
+    assert back.stop.reason == "fall" and back.meta["engine"] == "x"
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path):
+    class Boom(str):
+        pass
+
+    target = tmp_path / "f.txt"
+    with pytest.raises(TypeError):
+        write_atomic(target, 12345)  # not a string
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("path", sorted(models.GENERATED))
+def test_model_files_in_sync_with_parameters(path):
+    """Each committed model file equals what gyrowheel.params generates (regenerate with
+    `gyrowheel models`); the generated text carries the do-not-edit header."""
+    gens = models.available()
+    assert path in gens, f"no generator for {path} in this build"
+    committed = (ROOT / path).read_text()
+    fresh = gens[path](models.PAPER)
+    assert models.HEADER in fresh.splitlines()[0] or models.HEADER in "\n".join(fresh.splitlines()[:3])
+    assert committed == fresh, f"{path} drifted from the parameters: run `gyrowheel models`"
+
+
+# the scene (ground, light, solver options) carries no robot parameter; the robot files do
+ROBOT_FILES = sorted(p for p in models.GENERATED if not p.endswith("scene.xml"))
+
+
+@pytest.mark.parametrize("path", ROBOT_FILES)
+def test_model_files_follow_parameter_changes(path):
+    """A changed parameter changes the generated file (the generator really reads Params)."""
+    gens = models.available()
+    assert path in gens
+    a = gens[path](models.PAPER)
+    b = gens[path](models.PAPER.replace(Mw=1.2345, Rw=0.1789))
+    assert a != b
