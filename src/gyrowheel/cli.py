@@ -177,21 +177,27 @@ def cmd_models(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """The README's main job: the reference on the paper's robot and disk, and their figures."""
+    """The README's main job: the paper's figures from the reference (robot and disk, 10 s), every
+    installed engine against the reference on paper_robot over 3 s, and the report."""
     from . import engines, scenarios
+    from .harness.compare import DEFAULT_ENGINES, run_compare, text_table, to_doc, write_compare
+    from .harness.report import write_report
     from .plots import paper_figures
-    from .progress import Progress
 
     out = Path(args.out)
     for name in ("paper_robot", "paper_disk"):
         sc = scenarios.load(name)
-        prog = Progress(f"kane {name}", sc.duration, enabled=not args.quiet)
         traj = engines.simulate("kane", sc, {"rtol": 1e-10})
-        prog.close()
-        f = traj.write_csv(out / f"{name}_kane.csv")
-        print(f"{f}: stop {traj.stop.reason} at {traj.stop.t:g} s")
-        for pth in paper_figures(traj, out / "figures"):
-            print(pth)
+        f = traj.write_csv(out / "reference" / f"{name}_kane.csv")
+        figs = paper_figures(traj, out / "reference" / "figures", prefix=f"{name}_")
+        print(f"{f}: {traj.stop.reason} at {traj.stop.t:g} s; figures {', '.join(p.name for p in figs)}")
+    cmp = run_compare(scenarios.load("paper_robot"), DEFAULT_ENGINES, duration=args.duration,
+                      repeats=args.repeats, quiet=args.quiet)
+    cmp.command = ["gyrowheel"] + sys.argv[1:]
+    write_compare(cmp, out / "compare_paper_robot")
+    print(text_table(to_doc(cmp)))
+    rep = write_report(out, out / "report")
+    print(f"report: {rep}")
     return 0
 
 
@@ -229,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the main job: the paper's robot and disk with every engine, and the report",
                        description="Run the built-in default comparison and write trajectories, figures and report.")
     p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--duration", type=float, default=3.0, help="comparison horizon, s (default 3)")
+    p.add_argument("--repeats", type=int, default=3, help="timed repeats per engine (default 3)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=cmd_demo)
 

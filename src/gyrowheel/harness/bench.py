@@ -1,0 +1,220 @@
+"""Work-precision sweeps: each engine's accuracy knob against the Kane reference at rtol 1e-12.
+
+Results are a tidy CSV table, one row per (engine, variant, setting, scenario, metric), that a
+second run appends to or resumes: a configuration whose rows are already there (same engine
+version, settings, scenario and duration) is not run again. Each finished configuration is
+written at once, so Ctrl-C keeps every finished row.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .. import engines as eng
+from .. import metrics as mx
+from ..progress import Progress
+from ..provenance import provenance
+from .compare import REFERENCE_SETTINGS
+
+__all__ = ["SWEEPS", "run_bench", "load_rows", "wide", "summary", "FIELDS", "BENCH_METRICS"]
+
+RTOLS = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12]
+
+# engine -> [(variant label, fixed settings, knob, knob values)]
+SWEEPS = {
+    "kane": [("dop853", {}, "rtol", RTOLS)],
+    "pinocchio": [("dop853", {}, "rtol", RTOLS)],
+    "mujoco": [(name, {"integrator": name}, "dt", [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4])
+               for name in ("RK4", "implicitfast", "implicit", "Euler")],
+    "pybullet": [("default", {}, "dt", [2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4])],
+    "exudyn": [("default", {}, "dt", [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4])],
+}
+
+FIELDS = ["run_key", "engine", "engine_version", "variant", "knob", "knob_value", "settings", "scenario",
+          "duration", "metric", "value", "note", "created_utc"]
+
+BENCH_METRICS = ["err_q2_max", "err_q1_max", "err_path_max", "err_u3_max", "drift_max_rel", "slip_max",
+                 "penetration_max", "residual_max", "wall_per_sim_s_median", "wall_per_sim_s_min",
+                 "setup_s_median", "nutation_hz"]
+
+
+def _settings_for(knob: str, value: float, fixed: dict) -> dict:
+    s = dict(fixed)
+    s[knob] = value
+    if knob == "rtol":
+        s.setdefault("atol", value * 1e-2)
+    return s
+
+
+def _run_key(engine, version, settings, scenario, duration) -> str:
+    return json.dumps([engine, version, settings, scenario, duration], sort_keys=True)
+
+
+def load_rows(path) -> list[dict]:
+    path = Path(path)
+    if not path.is_file():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def wide(rows: list[dict]) -> list[dict]:
+    """One record per configuration with its metrics as floats (for plots and summaries)."""
+    recs = {}
+    for r in rows:
+        rec = recs.setdefault(r["run_key"], {
+            "engine": r["engine"], "engine_version": r["engine_version"], "variant": r["variant"],
+            "knob": r["knob"], "knob_value": float(r["knob_value"]), "settings": r["settings"],
+            "scenario": r["scenario"], "duration": float(r["duration"]), "note": r.get("note", "")})
+        try:
+            rec[r["metric"]] = float(r["value"])
+        except (TypeError, ValueError):
+            rec[r["metric"]] = math.nan
+        if r.get("note"):
+            rec["note"] = r["note"]
+    return list(recs.values())
+
+
+def summary(records: list[dict], thresholds=(1e-3, 1e-6), metric: str = "err_q2_max") -> list[dict]:
+    """For each engine and scenario, the cheapest configuration (wall per simulated second)
+    whose lean error over the run is within each threshold; None where none reaches it."""
+    out = []
+    keys = sorted({(r["engine"], r["scenario"]) for r in records})
+    for engine, scen in keys:
+        rs = [r for r in records if r["engine"] == engine and r["scenario"] == scen
+              and np.isfinite(r.get(metric, np.nan)) and np.isfinite(r.get("wall_per_sim_s_median", np.nan))
+              and not r.get("note")]  # runs that stopped early or failed do not count
+        row = {"engine": engine, "scenario": scen}
+        for thr in thresholds:
+            ok = [r for r in rs if r[metric] <= thr]
+            best = min(ok, key=lambda r: r["wall_per_sim_s_median"]) if ok else None
+            row[thr] = best
+        out.append(row)
+    return out
+
+
+def summary_markdown(records, thresholds=(1e-3, 1e-6)) -> str:
+    lines = ["| engine | scenario | " + " | ".join(f"cheapest for lean err <= {t:g} rad (error, wall/sim s)" for t in thresholds) + " |",
+             "|---|---|" + "---|" * len(thresholds)]
+    for row in summary(records, thresholds):
+        cells = []
+        for t in thresholds:
+            b = row[t]
+            if b is None:
+                cells.append("not reached")
+            else:
+                cells.append(f"{b['variant']} {b['knob']}={b['knob_value']:g} ({b['err_q2_max']:.1e} rad, "
+                             f"{1e3 * b['wall_per_sim_s_median']:.3g} ms)")
+        lines.append(f"| {row['engine']} | {row['scenario']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def run_bench(out_dir, scenario_names=("paper_robot", "paper_disk"), engine_names=None, *,
+              duration: float = 3.0, repeats: int = 3, sample: float = 1e-3, sweeps: dict | None = None,
+              quiet: bool = False) -> dict:
+    """Run the sweeps, appending to out_dir/bench.csv; returns counts (run, skipped, failed)."""
+    from .. import scenarios
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = out / "bench.csv"
+    sweeps = sweeps or SWEEPS
+    engine_names = list(engine_names or SWEEPS)
+    for e in engine_names:
+        if e not in eng.ENGINES:
+            raise ValueError(f"unknown engine {e!r}; known: {', '.join(eng.ENGINES)}")
+    scs = [scenarios.load(n).with_duration(duration) for n in scenario_names]
+    have = {r["run_key"] for r in load_rows(table)}
+    versions = {}
+    for e in engine_names:
+        try:
+            versions[e] = eng.get(e).versions()
+        except eng.EngineUnavailable as err:
+            versions[e] = None
+            if not quiet:
+                print(f"{e}: not installed, skipped: {err}", file=sys.stderr)
+    jobs = []
+    for sc in scs:
+        for e in engine_names:
+            if versions[e] is None:
+                continue
+            for variant, fixed, knob, values in sweeps.get(e, []):
+                for v in values:
+                    st = _settings_for(knob, v, fixed)
+                    key = _run_key(e, versions[e], st, sc.name, duration)
+                    jobs.append((sc, e, variant, knob, v, st, key))
+    todo = [j for j in jobs if j[6] not in have]
+    counts = {"configurations": len(jobs), "skipped_done": len(jobs) - len(todo), "run": 0, "failed": 0}
+    prov_path = out / "bench_provenance.jsonl"
+    with open(prov_path, "a") as ph:
+        ph.write(json.dumps({"created_utc": _now(), "command": sys.argv, "duration": duration, "repeats": repeats,
+                             "provenance": provenance(("mujoco", "pybullet", "pin", "exudyn"))}, default=str) + "\n")
+    refs = {}
+    prog = Progress("bench", len(todo), unit="runs", enabled=not quiet)
+    new_file = not table.is_file() or table.stat().st_size == 0
+    with open(table, "a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=FIELDS)
+        if new_file:
+            w.writeheader()
+            fh.flush()
+        try:
+            for i, (sc, e, variant, knob, v, st, key) in enumerate(todo):
+                if sc.name not in refs:
+                    refs[sc.name] = eng.simulate("kane", sc, REFERENCE_SETTINGS, sample=sample)
+                if not quiet and not prog.tty:
+                    print(f"bench [{i + 1}/{len(todo)}] {sc.name} {e} {variant} {knob}={v:g}", file=sys.stderr, flush=True)
+                rows = _measure(refs[sc.name], sc, e, versions[e], variant, knob, v, st, key, duration, repeats, sample)
+                w.writerows(rows)
+                fh.flush()
+                os.fsync(fh.fileno())
+                counts["run"] += 1
+                if rows and rows[0]["note"].startswith("error"):
+                    counts["failed"] += 1
+                prog(i + 1)
+        except KeyboardInterrupt:
+            prog.close()
+            counts["interrupted"] = True
+            return counts
+    prog.close()
+    return counts
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def _measure(ref, sc, e, version, variant, knob, v, st, key, duration, repeats, sample) -> list[dict]:
+    base = {"run_key": key, "engine": e, "engine_version": json.dumps(version, sort_keys=True),
+            "variant": variant, "knob": knob, "knob_value": repr(float(v)),
+            "settings": json.dumps(st, sort_keys=True), "scenario": sc.name, "duration": repr(float(duration)),
+            "created_utc": _now()}
+    walls, setups, traj = [], [], None
+    try:
+        for _ in range(repeats):
+            tr = eng.simulate(e, sc, st, sample=sample)
+            walls.append(tr.meta["timing"]["run_s"])
+            setups.append(tr.meta["timing"]["setup_s"])
+            traj = traj or tr
+            if tr.stop.reason != "end":
+                break  # a run that left the domain is not timed again
+    except Exception as err:  # a failed configuration is a result too (one row, with the reason)
+        msg = f"error: {type(err).__name__}: {err}".replace("\n", " ")[:300]
+        return [dict(base, metric="status", value="nan", note=msg)]
+    m = mx.all_metrics(traj, ref, walls, setups)
+    note = "" if traj.stop.reason == "end" else f"stopped: {traj.stop.reason} at {traj.stop.t:.4g} s"
+    rows = []
+    for k in BENCH_METRICS:
+        val = m.get(k)
+        if val is None:
+            continue
+        rows.append(dict(base, metric=k, value=repr(float(val)), note=note))
+    rows.append(dict(base, metric="stop_t", value=repr(float(traj.stop.t)), note=note))
+    return rows

@@ -1,0 +1,217 @@
+"""Side-by-side comparison: every engine against the Kane reference on one scenario.
+
+The reference is the Kane engine at rtol = atol = 1e-12 (its error there is ~1e-11, docs/kane.md),
+sampled on the same grid as the engines. Each engine runs ``repeats`` times for timing (the
+trajectory of the first run is kept); an engine that is not installed, or fails, is reported
+as such and the others still run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .. import engines as eng
+from .. import metrics as mx
+from ..provenance import provenance
+from ..trajectory import Trajectory, _jsonable, write_atomic
+
+__all__ = ["DEFAULT_ENGINES", "REFERENCE_SETTINGS", "EngineResult", "Comparison", "run_compare",
+           "write_compare", "settings_summary", "TABLE_COLUMNS", "to_doc", "markdown_table",
+           "text_table"]
+
+DEFAULT_ENGINES = ("kane", "mujoco", "pybullet", "pinocchio", "exudyn")
+REFERENCE_SETTINGS = {"rtol": 1e-12, "atol": 1e-12}
+
+# (metric key, column title, format)
+TABLE_COLUMNS = [
+    ("err_q2_max", "lean err max [rad]", "{:.2e}"),
+    ("err_q1_max", "heading err max [rad]", "{:.2e}"),
+    ("err_path_max", "path err max [m]", "{:.2e}"),
+    ("err_u3_max", "u3 err max [rad/s]", "{:.2e}"),
+    ("drift_max_rel", "invariant drift (rel)", "{:.1e}"),
+    ("slip_max", "slip max [m/s]", "{:.1e}"),
+    ("penetration_max", "penetration max [m]", "{:.1e}"),
+    ("residual_max", "constraint residual", "{:.1e}"),
+    ("nutation_hz", "nutation [Hz]", "{:.3f}"),
+    ("turn_rate", "turn rate [rad/s]", "{:.4f}"),
+    ("wall_per_sim_s_median", "wall / sim s [ms]", "ms"),
+]
+
+
+@dataclass
+class EngineResult:
+    engine: str
+    status: str  # "ok", "missing" or "error"
+    message: str = ""
+    settings: dict = field(default_factory=dict)
+    versions: dict = field(default_factory=dict)
+    metrics: dict = field(default_factory=dict)
+    traj: Trajectory | None = None
+
+
+@dataclass
+class Comparison:
+    scenario: object
+    reference: Trajectory
+    results: list
+    linear_nutation_hz: float
+    command: list = field(default_factory=list)
+
+
+def settings_summary(settings: dict) -> str:
+    """The settings a reader needs to tell runs apart (the knob and the integrator)."""
+    keys = [k for k in ("dt", "rtol", "integrator", "method", "solver", "cone", "rotor") if k in settings]
+    return " ".join(f"{k}={settings[k]}" for k in keys if settings[k] is not None)
+
+
+def _log(msg: str, quiet: bool) -> None:
+    if not quiet:
+        print(msg, file=sys.stderr, flush=True)
+
+
+def run_compare(scenario, engine_names=DEFAULT_ENGINES, *, duration: float | None = None,
+                sample: float = 1e-3, settings: dict | None = None, repeats: int = 3,
+                quiet: bool = False) -> Comparison:
+    """Run the reference and each engine; ``settings`` maps engine name -> its settings."""
+    settings = settings or {}
+    for name in engine_names:
+        if name not in eng.ENGINES:
+            raise ValueError(f"unknown engine {name!r}; known: {', '.join(eng.ENGINES)}")
+    if duration is not None:
+        scenario = scenario.with_duration(duration)
+    _log(f"reference: kane at rtol = atol = 1e-12, {scenario.name}, {scenario.duration:g} s", quiet)
+    ref = eng.simulate("kane", scenario, REFERENCE_SETTINGS, sample=sample)
+    results = []
+    for i, name in enumerate(engine_names):
+        st = dict(settings.get(name, {}))
+        try:
+            versions = eng.get(name).versions()
+        except eng.EngineUnavailable as e:
+            _log(f"[{i + 1}/{len(engine_names)}] {name}: not installed: {e}", quiet)
+            results.append(EngineResult(name, "missing", str(e), st))
+            continue
+        _log(f"[{i + 1}/{len(engine_names)}] {name}: {repeats} run(s) of {scenario.duration:g} s", quiet)
+        walls, setups, traj = [], [], None
+        try:
+            for r in range(repeats):
+                t0 = time.perf_counter()
+                tr = eng.simulate(name, scenario, st, sample=sample)
+                walls.append(tr.meta["timing"]["run_s"])
+                setups.append(tr.meta["timing"]["setup_s"])
+                if traj is None:
+                    traj = tr
+                _log(f"    run {r + 1}: set-up {tr.meta['timing']['setup_s']:.3g} s, "
+                     f"simulation {tr.meta['timing']['run_s']:.3g} s ({time.perf_counter() - t0:.3g} s total)", quiet)
+        except (eng.EngineError, eng.SettingsError, ValueError, RuntimeError) as e:
+            _log(f"    {name} failed: {e}", quiet)
+            results.append(EngineResult(name, "error", f"{type(e).__name__}: {e}", st, versions))
+            continue
+        m = mx.all_metrics(traj, ref, walls, setups)
+        results.append(EngineResult(name, "ok", traj.stop.message, traj.meta["settings"], versions, m, traj))
+    return Comparison(scenario, ref, results, mx.linearised_nutation(scenario))
+
+
+def _fmt(key: str, fmt: str, v) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    if isinstance(v, str):
+        return "-" if v in ("nan", "inf", "-inf") else v
+    if fmt == "ms":
+        return f"{1e3 * v:.3g}"
+    return fmt.format(v)
+
+
+def to_doc(cmp: Comparison) -> dict:
+    """The stored form of a comparison (compare.json), from which every table and plot is made."""
+    return {
+        "kind": "gyrowheel-compare",
+        "scenario": cmp.scenario.to_dict(),
+        "reference": {"engine": "kane", "settings": cmp.reference.meta["settings"],
+                      "trajectory": "trajectories/reference.csv",
+                      "nutation_hz": mx.nutation_frequency(cmp.reference.t, cmp.reference["q2"]),
+                      "nutation_hz_linearised": cmp.linear_nutation_hz,
+                      "turn_rate": mx.turn_rate(cmp.reference.t, cmp.reference["q1"]),
+                      "stop": cmp.reference.meta["stop"]},
+        "engines": [
+            {"engine": r.engine, "status": r.status, "message": r.message, "settings": r.settings,
+             "versions": r.versions, "metrics": r.metrics,
+             "trajectory": f"trajectories/{r.engine}.csv" if r.traj is not None else None}
+            for r in cmp.results
+        ],
+        "command": cmp.command,
+        "provenance": provenance(("mujoco", "pybullet", "pin", "exudyn")),
+    }
+
+
+def markdown_table(doc: dict) -> str:
+    head = ["engine", "settings", "note"] + [c for _, c, _ in TABLE_COLUMNS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in doc["engines"]:
+        if r["status"] != "ok":
+            row = [r["engine"], r["status"], r["message"]] + ["-"] * len(TABLE_COLUMNS)
+        else:
+            m = r["metrics"]
+            stop = m.get("stop", "end")
+            note = "" if stop == "end" else f"stopped: {stop} at {m.get('stop_t', 0):.3g} s"
+            row = [r["engine"], settings_summary(r["settings"]), note] + [_fmt(k, f, m.get(k)) for k, _, f in TABLE_COLUMNS]
+        lines.append("| " + " | ".join(str(x) for x in row) + " |")
+    ref = doc["reference"]
+    lines.append("")
+    lines.append(f"Reference (kane, rtol = atol = 1e-12): nutation {_fmt('', '{:.4f}', ref['nutation_hz'])} Hz "
+                 f"(linearised about the steady turn: {_fmt('', '{:.4f}', ref['nutation_hz_linearised'])} Hz), "
+                 f"turn rate {_fmt('', '{:.4f}', ref['turn_rate'])} rad/s, "
+                 f"stop: {ref['stop']['reason']} at {ref['stop']['t']:g} s. Errors are maxima over the run; "
+                 "the invariant is the Jacobi integral (rotor held) or T + V (free rotor); wall time is the "
+                 "median of the repeats, simulation only (set-up excluded).")
+    return "\n".join(lines) + "\n"
+
+
+def text_table(doc: dict) -> str:
+    keys = ["err_q2_max", "err_q1_max", "err_path_max", "drift_max_rel", "slip_max", "wall_per_sim_s_median"]
+    cols = [(k, t, f) for k, t, f in TABLE_COLUMNS if k in keys]
+    head = ["engine", "settings"] + [t for _, t, _ in cols]
+    rows = []
+    for r in doc["engines"]:
+        if r["status"] != "ok":
+            rows.append([r["engine"], f"{r['status']}: {r['message']}"[:70]] + [""] * len(cols))
+        else:
+            rows.append([r["engine"], settings_summary(r["settings"])]
+                        + [_fmt(k, f, r["metrics"].get(k)) for k, _, f in cols])
+    width = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
+    out = ["  ".join(str(x).ljust(w) for x, w in zip(head, width))]
+    out += ["  ".join(str(x).ljust(w) for x, w in zip(row, width)) for row in rows]
+    return "\n".join(out)
+
+
+def write_compare(cmp: Comparison, out_dir, plots: bool = True) -> Path:
+    """trajectories/*.csv, compare.json (metrics + provenance), compare.csv, compare.md, plots/."""
+    out = Path(out_dir)
+    (out / "trajectories").mkdir(parents=True, exist_ok=True)
+    cmp.reference.write_csv(out / "trajectories" / "reference.csv")
+    for r in cmp.results:
+        if r.traj is not None:
+            r.traj.write_csv(out / "trajectories" / f"{r.engine}.csv")
+    doc = to_doc(cmp)
+    write_atomic(out / "compare.json", json.dumps(_jsonable(doc), indent=1, sort_keys=True) + "\n")
+    head = ["engine", "status", "settings"] + [k for k, _, _ in TABLE_COLUMNS]
+    lines = [",".join(head)]
+    for r in cmp.results:
+        vals = [r.engine, r.status, json.dumps(r.settings, sort_keys=True).replace(",", ";")]
+        vals += ["" if not isinstance(r.metrics.get(k), (int, float)) else repr(float(r.metrics[k]))
+                 for k, _, _ in TABLE_COLUMNS]
+        lines.append(",".join(vals))
+    write_atomic(out / "compare.csv", "\n".join(lines) + "\n")
+    md = (f"# {cmp.scenario.name}: engines against the Kane reference over {cmp.scenario.duration:g} s\n\n"
+          + markdown_table(doc))
+    write_atomic(out / "compare.md", md)
+    if plots:
+        from .plots import overlay_plots
+
+        overlay_plots(cmp.reference, {r.engine: r.traj for r in cmp.results if r.traj is not None},
+                      out / "plots", cmp.scenario.name)
+    return out
