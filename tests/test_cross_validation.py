@@ -1,0 +1,39 @@
+"""Cross-validation suite for users: every engine x scenario inside documented tolerances.
+
+The cases, their tolerances and the measurements behind them are data in
+tests/cross_validation.toml. Re-measure with `python bench/cross_validation_measure.py`.
+"""
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import require_engine
+
+from gyrowheel import engines, metrics, scenarios
+
+CASES = tomllib.loads((Path(__file__).with_name("cross_validation.toml")).read_text())["case"]
+
+
+def _id(c):
+    return f"{c['engine']}-{c['scenario']}-{c['horizon']:g}s"
+
+
+@pytest.mark.parametrize("case", CASES, ids=_id)
+def test_engine_against_reference(case, reference):
+    require_engine(case["engine"])
+    assert set(case["tolerance"]) <= set(case["measured"]), "every tolerance needs its measurement"
+    for k, tol in case["tolerance"].items():
+        assert case["measured"][k] <= tol, f"{k}: the measurement is already outside the tolerance"
+    sc = scenarios.load(case["scenario"])
+    ref = reference(case["scenario"], case["horizon"])
+    tr = engines.simulate(case["engine"], sc, dict(case.get("settings", {})), duration=case["horizon"])
+    assert tr.stop.reason == "end", tr.stop.message
+    m = metrics.all_metrics(tr, ref)
+    failures = {k: (m[k], tol) for k, tol in case["tolerance"].items() if not (m[k] <= tol)}
+    assert not failures, f"outside tolerance (value, tolerance): {failures}; measured before: {case['measured']}"
+    # something happened: the robot really turned, as the reference did
+    turned = abs(tr["q1"][-1] - tr["q1"][0])
+    assert turned > 0.5 * abs(ref["q1"][-1] - ref["q1"][0]) > 0.3
