@@ -67,7 +67,7 @@ def _add_engine_options(p, engines_help: str):
     p.add_argument("--atol", type=_positive("--atol"), help="absolute tolerance (kane, pinocchio)")
     p.add_argument("--dt", type=_positive("--dt"), help="time step, s (mujoco, pybullet, exudyn)")
     p.add_argument("--h", type=_positive("--h"), help="fixed step for kane's fixed-step methods, s")
-    p.add_argument("--method", help="kane: dop853 | dop853-fixed | rk4")
+    p.add_argument("--method", help="integrator: kane: dop853 | dop853-fixed | rk4; pinocchio: dop853 | scipy-dop853 | rk45 | radau | lsoda")
     p.add_argument("--integrator", help="engine integrator (e.g. mujoco: RK4, implicitfast, implicit, Euler)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="any other engine setting (repeatable); `gyrowheel engines -v` lists them")
