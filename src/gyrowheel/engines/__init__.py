@@ -90,7 +90,8 @@ def simulate(name: str, scenario, settings: dict | None = None, *, duration: flo
     res: RunResult = sim.run(t_samples, progress)
     t2 = time.perf_counter()
     extra = dict(res.extra)
-    E, H = energies(scenario, res.t, res.q, res.u)
+    # a free rotor reports its spin rate (column q8dot); the energies then use it
+    E, H = energies(scenario, res.t, res.q, res.u, extra.get("q8dot"))
     extra.setdefault("energy", E)
     extra.setdefault("jacobi", H)
     sim_s = float(res.t[-1]) if len(res.t) else 0.0

@@ -18,21 +18,27 @@ __all__ = ["energies"]
 
 
 @numba.njit(cache=True)
-def _energies(t, q, u, p, E, H):
+def _energies(t, q, u, Om, p, E, H):
     for i in range(t.shape[0]):
         _, q7d, _, _ = inputs_at(t[i], p)
         T, V, h = gen.energy(q[i, 1], q[i, 5], u[i, 0], u[i, 1], u[i, 2], q7d,
-                             p[G_], p[M_], p[RW], p[IC], p[IG], p[OMEGA])
+                             p[G_], p[M_], p[RW], p[IC], p[IG], Om[i])
         E[i] = T + V
         H[i] = h
 
 
-def energies(scenario, t, q, u):
-    """(T + V, h) in J at the samples; q is (N, 6) with q7 in column 5, u is (N, 3)."""
+def energies(scenario, t, q, u, q8dot=None):
+    """(T + V, h) in J at the samples; q is (N, 6) with q7 in column 5, u is (N, 3).
+
+    ``q8dot``: the rotor's spin rate per sample (rad/s) for a run whose rotor was left free;
+    by default the scenario's constant Omega (the rotor held, PHYSICS.md assumption 5).
+    """
     t = np.ascontiguousarray(t, dtype=float)
     q = np.ascontiguousarray(q, dtype=float)
     u = np.ascontiguousarray(u, dtype=float)
+    p = pack(scenario)
+    Om = np.full(t.shape[0], p[OMEGA]) if q8dot is None else np.ascontiguousarray(q8dot, dtype=float)
     E = np.empty(t.shape[0])
     H = np.empty(t.shape[0])
-    _energies(t, q, u, pack(scenario), E, H)
+    _energies(t, q, u, Om, p, E, H)
     return E, H

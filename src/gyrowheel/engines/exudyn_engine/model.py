@@ -364,6 +364,8 @@ class ExudynSimulation:
             q7_in = np.array([self._inputs_at(float(ti), self.p)[0] for ti in keep])
             extra["tilt_residual"] = q[:, 5] - q7_in
             extra["rotor_rate_deviation"] = pap["q8dot"] - self.scenario.initial.Omega
+            if self.settings["rotor"] == "free":
+                extra["q8dot"] = pap["q8dot"]  # the harness's energies then use the actual spin rate
         if self.settings["diagnostics"] and len(keep):
             extra.update(self._diagnostics(rows))
         elif len(keep):  # the same residual from the coordinates (the tree's kinematics)
