@@ -90,8 +90,10 @@ def simulate(name: str, scenario, settings: dict | None = None, *, duration: flo
     res: RunResult = sim.run(t_samples, progress)
     t2 = time.perf_counter()
     extra = dict(res.extra)
-    # a free rotor reports its spin rate (column q8dot); the energies then use it
-    E, H = energies(scenario, res.t, res.q, res.u, extra.get("q8dot"))
+    # a free rotor reports its spin rate (column q8dot); the energies then use it (a held rotor
+    # is held at the scenario's Omega by definition of the Jacobi integral)
+    free = str(sim.settings.get("rotor", "held")) == "free"
+    E, H = energies(scenario, res.t, res.q, res.u, extra.get("q8dot") if free else None)
     extra.setdefault("energy", E)
     extra.setdefault("jacobi", H)
     sim_s = float(res.t[-1]) if len(res.t) else 0.0

@@ -1,0 +1,422 @@
+"""The PyBullet engine: model, mapping, pitfall guards and short-horizon agreement with Kane.
+
+Every tolerance cites the measurement it comes from (docs/engines/pybullet.md, bench/results/
+pybullet_*.csv) and states its headroom. No timing assertions. The file runs in ~3 s.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import require_engine
+
+
+@pytest.fixture(scope="module")
+def E():
+    return require_engine("pybullet")
+
+
+@pytest.fixture(scope="module")
+def pb(E):
+    import pybullet
+
+    return pybullet
+
+
+def _sc(name="paper_robot"):
+    from gyrowheel import scenarios
+
+    return scenarios.load(name)
+
+
+# ---------------------------------------------------------------------------------------------
+# the model
+
+def test_mass_properties_read_back(E, pb):
+    from gyrowheel.engines.pybullet_engine import urdf as U
+
+    p = _sc().params
+    sim = E.build(_sc())
+    expect = {  # link: (mass, inertia diagonal); links the model has no mass for are exactly 0
+        "slide_x": (0.0, (0, 0, 0)), "slide_y": (0.0, (0, 0, 0)), "slide_z": (0.0, (0, 0, 0)),
+        "heading": (0.0, (0, 0, 0)), "carrier": (p.Mp, (0, 0, 0)),
+        "wheel": (p.Mw, (p.I_C, p.I_C, 2 * p.I_C)), "gimbal": (0.0, (0, 0, 0)),
+        "rotor": (p.Mg, (p.I_G, p.I_G, 2 * p.I_G)),
+    }
+    total = 0.0
+    for j, name in enumerate(U.LINKS):
+        info = pb.getDynamicsInfo(sim.body, j, physicsClientId=sim.cid)
+        assert pb.getJointInfo(sim.body, j, physicsClientId=sim.cid)[12].decode() == name
+        m, I = expect[name]
+        assert info[0] == pytest.approx(m, rel=1e-15, abs=0), name
+        np.testing.assert_allclose(info[2], I, rtol=1e-14, atol=0, err_msg=name)
+        np.testing.assert_allclose(info[3], (0, 0, 0), atol=1e-15, err_msg=name)  # inertial frame origin
+        np.testing.assert_allclose(info[4], (0, 0, 0, 1), atol=1e-15, err_msg=name)  # and orientation
+        total += info[0]
+    assert total == pytest.approx(p.M, rel=1e-15)
+    assert pb.getDynamicsInfo(sim.body, -1, physicsClientId=sim.cid)[0] == 0.0  # the world link
+    sim.close()
+
+
+def test_bare_disk_rotor_is_a_point_mass(E, pb):
+    sc = _sc("paper_disk")
+    sim = E.build(sc)
+    types = [pb.getJointInfo(sim.body, j, physicsClientId=sim.cid)[2] for j in range(8)]
+    assert types[6] == types[7] == pb.JOINT_FIXED  # tilt and rotor fixed: no zero-inertia joint
+    info = pb.getDynamicsInfo(sim.body, 7, physicsClientId=sim.cid)
+    assert info[0] == sc.params.Mg and tuple(info[2]) == (0.0, 0.0, 0.0)
+    sim.close()
+
+
+def _mass_matrix(q, p, n):
+    """Joint-space mass matrix of the chain [xC, yC, zC, q1, q2, q3, q7, q8] from body Jacobians
+    built on gyrowheel.kinematics (independent of PyBullet): w_B = q1d a_z - q2d b1,
+    w_C = w_B + q3d b3, w_G = w_B - q7d b1 + q8d f3, every mass at C*."""
+    from gyrowheel import kinematics as kin
+
+    q1, q2, q3 = q[3], q[4], q[5]
+    q7, q8 = (q[6], q[7]) if n == 8 else (0.0, 0.0)
+    RB = kin.R_AB(q1, q2)
+    az = np.array([0.0, 0.0, 1.0])
+    JB = np.zeros((3, 8))
+    JB[:, 3], JB[:, 4] = az, -RB[:, 0]
+    JC = JB.copy()
+    JC[:, 5] = RB[:, 2]
+    JG = JB.copy()
+    JG[:, 6], JG[:, 7] = -RB[:, 0], kin.R_AF(q1, q2, q7)[:, 2]
+    RC, RG = kin.R_AC(q1, q2, q3), kin.R_AG(q1, q2, q7, q8)
+    IC = RC @ np.diag([p.I_C, p.I_C, 2 * p.I_C]) @ RC.T
+    IG = RG @ np.diag([p.I_G, p.I_G, 2 * p.I_G]) @ RG.T
+    M = JC.T @ IC @ JC + JG.T @ IG @ JG
+    M[:3, :3] += p.M * np.eye(3)
+    return M[:n, :n]
+
+
+@pytest.mark.parametrize("name", ["paper_robot", "paper_disk"])
+def test_mass_matrix_against_independent(E, pb, name):
+    sc = _sc(name)
+    sim = E.build(sc)
+    n = sim.n_dof
+    for q in ([0.3, -0.2, 0.15, 0.7, 0.35, -1.1, 0.25, 2.0], [-1.0, 2.0, 0.1, -2.5, -0.6, 4.0, -0.4, -1.3]):
+        M = np.array(pb.calculateMassMatrix(sim.body, q[:n], physicsClientId=sim.cid))
+        np.testing.assert_allclose(M, _mass_matrix(np.array(q), sc.params, n), rtol=0, atol=1e-15)
+    sim.close()
+
+
+def test_committed_urdf_matches_generator(E):
+    from pathlib import Path
+
+    from gyrowheel.models import HEADER
+    from gyrowheel.engines.pybullet_engine.urdf import urdf
+
+    path = Path(__file__).resolve().parents[1] / "models" / "urdf" / "gyrowheel_pybullet.urdf"
+    text = path.read_text()
+    assert text.splitlines()[1] == f"<!-- {HEADER} -->"
+    assert text == urdf()
+
+
+def test_build_uses_the_scenarios_params(E):
+    from gyrowheel import scenarios
+
+    sc = scenarios.from_dict({"name": "x", "description": "x", "duration": 1.0,
+                              "params": {"Rw": 0.2, "Mw": 2.0}, "initial": {"q2_deg": 10.0, "u3": 10.0}})
+    sim = E.build(sc)
+    assert 'radius="0.2"' in sim.urdf_text and '<mass value="2.0"/>' in sim.urdf_text
+    sim.close()
+
+
+# ---------------------------------------------------------------------------------------------
+# the state mapping
+
+STATES = [  # (q1..q5, q7), (u1..u3), Omega, q7dot: asymmetric, every component non-zero
+    ((0.3, 0.35, -0.7, 0.12, -0.05, 0.2), (0.4, -0.9, 14.0), 1500.0, 0.3),
+    ((-2.9, -0.6, 5.1, -3.0, 2.0, -0.4), (-1.3, 0.25, -7.5), -800.0, -0.1),
+    ((7.0, 1.2, -12.0, 0.5, 0.5, 0.9), (0.05, 2.0, 3.0), 200.0, 0.0),
+]
+
+
+@pytest.mark.parametrize("q,u,Omega,q7d", STATES)
+def test_mapping_round_trip(E, q, u, Omega, q7d):
+    from gyrowheel.engines.pybullet_engine import mapping
+    from gyrowheel.engines.pybullet_engine.urdf import BULLET_MARGIN
+
+    Rw = 0.17
+    for rim in (None, mapping.Rim.cylinder(Rw, 1e-3, BULLET_MARGIN)):
+        jp, jv = mapping.to_engine(q, u, Rw, rim=rim, Omega=Omega, q7d=q7d)
+        q2, u2, extra = mapping.from_engine(jp, jv, Rw, rim=rim)
+        np.testing.assert_allclose(q2, q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(u2, u, rtol=0, atol=1e-12)
+        assert jv[7] == Omega and jv[6] == q7d
+        assert extra["slip"] < 1e-12  # no-slip at the rim's contact point
+        if rim is not None:
+            # the centre's height puts the rounded rim on the ground: Rw cos q2 + rho (1 - cos q2) for hh = 0
+            assert jp[2] == pytest.approx(Rw * math.cos(q[1]) + BULLET_MARGIN * (1 - math.cos(q[1])), abs=1e-15)
+
+
+@pytest.mark.parametrize("q,u,Omega,q7d", STATES[:2])
+def test_mapping_round_trip_through_the_engine(E, q, u, Omega, q7d):
+    """Paper state -> PyBullet joint states (resetJointState) -> read back -> paper state."""
+    from gyrowheel.engines.pybullet_engine import mapping
+
+    sim = E.build(_sc())
+    jp, jv = mapping.to_engine(q, u, 0.17, rim=sim.rim, Omega=Omega, q7d=q7d)
+    sim.set_state(jp, jv)
+    jp2, jv2, _ = sim.joint_state()
+    q2, u2, _ = mapping.from_engine(jp2, jv2, 0.17, rim=sim.rim)
+    np.testing.assert_allclose(q2, q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(u2, u, rtol=0, atol=1e-12)
+    sim.close()
+
+
+def test_floating_variant_mapping_round_trip(E):
+    from gyrowheel.engines.pybullet_engine import mapping
+
+    for q, u, Omega, q7d in STATES:
+        jp, jv = mapping.to_engine(q, u, 0.17, Omega=Omega, q7d=q7d)
+        jp2, jv2, pitch = mapping.floating_to_chain(*mapping.chain_to_floating(jp, jv))
+        assert pitch == pytest.approx(0.0, abs=1e-12)
+        np.testing.assert_allclose(np.cos(jp2 - jp), 1.0, atol=1e-12)  # q1, q3 wrapped
+        np.testing.assert_allclose(jv2, jv, atol=1e-11)
+
+
+@pytest.mark.parametrize("name", ["paper_robot", "steady_turn_disk"])
+def test_initial_contact_point_at_rest_in_the_engine(E, pb, name):
+    """PyBullet's own contact point and link velocity at t = 0: touching, no slip."""
+    sim = E.build(_sc(name))
+    c, b = sim.cid, sim.body
+    pb.performCollisionDetection(physicsClientId=c)
+    cps = pb.getContactPoints(sim.ground, b, -1, sim.jw, physicsClientId=c)
+    assert len(cps) == 1
+    assert abs(cps[0][8]) < 1e-12  # the rim just touches
+    P = np.array(cps[0][6])  # on the wheel
+    ls = pb.getLinkState(b, sim.jw, computeLinkVelocity=1, physicsClientId=c)
+    # ls[0], the COM (= the link origin here); ls[4], the link frame, comes back 1.4e-9 m off
+    vP = np.array(ls[6]) + np.cross(ls[7], P - np.array(ls[0]))
+    assert np.linalg.norm(vP) < 1e-12
+    np.testing.assert_allclose(P, sim.rim.lowest(sim.jpos0[3], sim.jpos0[4], sim.jpos0[:3]), atol=1e-12)
+    sim.close()
+
+
+# ---------------------------------------------------------------------------------------------
+# guards for the PyBullet pitfalls (docs/engines/pybullet.md, "Pitfalls")
+
+def _in_the_air(E, pb, steps=2000, **settings):
+    """Rotor and wheel rates after ``steps`` steps in the air, gravity off, rotor free."""
+    sim = E.build(_sc(), rotor="free", **settings)
+    pb.setGravity(0, 0, 0, physicsClientId=sim.cid)
+    jp, jv = sim.jpos0.copy(), np.zeros(8)
+    jp[2] += 1.0
+    jv[5], jv[7] = 15.0, 1500.0
+    sim.set_state(jp, jv)
+    for _ in range(steps):
+        pb.stepSimulation(physicsClientId=sim.cid)
+    v = sim.joint_state()[1]
+    sim.close()
+    return v[5], v[7]
+
+
+def test_guard_damping_and_motors_off(E, pb):
+    w, r = _in_the_air(E, pb)  # defaults: damping 0, default motors disabled
+    assert w == pytest.approx(15.0, abs=1e-9) and r == pytest.approx(1500.0, abs=1e-9)
+    s = E.effective_settings({})
+    assert s["damping"] == 0.0 and s["joint_damping"] == 0.0 and s["motors_off"] is True
+    # what the guards prevent (bench/results/pybullet_facts.csv: 98 % / 40 % lost per second)
+    w, r = _in_the_air(E, pb, damping=0.04)
+    assert r < 1400.0 and w < 15.0
+    w, r = _in_the_air(E, pb, steps=10, motors_off=False)
+    assert abs(w) < 1.0 and abs(r) < 1.0
+
+
+def test_guard_max_joint_velocity(E, pb):
+    assert E.effective_settings({})["max_joint_velocity"] > 1500.0
+    sim = E.build(_sc())
+    pb.stepSimulation(physicsClientId=sim.cid)
+    assert sim.joint_state()[1][7] == pytest.approx(1500.0, abs=1e-6)
+    sim.close()
+    sim = E.build(_sc(), max_joint_velocity=100.0)  # PyBullet's default clamps the rotor
+    pb.stepSimulation(physicsClientId=sim.cid)
+    assert sim.joint_state()[1][7] == pytest.approx(100.0, abs=1e-9)
+    sim.close()
+
+
+def test_guard_inertia_from_file(E, pb):
+    assert E.effective_settings({})["inertia_from_file"] is True
+    sim = E.build(_sc(), inertia_from_file=False)  # PyBullet's default: the rotor (no shape) is wrong
+    I = pb.getDynamicsInfo(sim.body, 7, physicsClientId=sim.cid)[2]
+    assert I[2] < 1e-3 * 2 * _sc().params.I_G
+    sim.close()
+
+
+def test_guard_implicit_cylinder_and_margin(E, pb):
+    """The implicit cylinder keeps the rim round (depth constant as it turns); PyBullet's default
+    32-gon hull has 0.77 mm facets (facts table); below the 1 mm margin the cylinder inverts."""
+    for implicit, lo in ((True, 1e-9), (False, 5e-4)):
+        sim = E.build(_sc(), implicit_cylinder=implicit)
+        d = []
+        for q3 in np.linspace(0, 2 * np.pi / 32, 9):
+            jp = sim.jpos0.copy()
+            jp[5] = q3
+            sim.set_state(jp, sim.jvel0)
+            pb.performCollisionDetection(physicsClientId=sim.cid)
+            d.append(sim.contact_depth())
+        if implicit:
+            assert max(map(abs, d)) < lo
+        else:
+            assert max(d) - min(d) > lo
+        sim.close()
+    with pytest.raises(E.EngineError, match="margin"):
+        E.build(_sc(), half_height=5e-4)
+
+
+def test_guard_contact_breaking_threshold_is_set_on_every_build(E, pb):
+    """Bullet's threshold is process-global and survives a disconnect: a build with a tiny one
+    must not leak into the next build."""
+    E.build(_sc(), contact_breaking_threshold=1e-5).close()
+    sim = E.build(_sc())  # default 0.02 (x the wheel's size: 3.4 mm)
+    jp = sim.jpos0.copy()
+    jp[2] += 1e-3  # 1 mm above the ground
+    sim.set_state(jp, sim.jvel0)
+    pb.performCollisionDetection(physicsClientId=sim.cid)
+    assert len(pb.getContactPoints(sim.ground, sim.body, physicsClientId=sim.cid)) == 1
+    sim.close()
+
+
+def test_guard_friction_coefficients(E, pb):
+    """Bullet multiplies the two bodies' coefficients: the ground is 1, the wheel carries mu."""
+    sim = E.build(_sc(), friction=2.5)
+    assert pb.getDynamicsInfo(sim.ground, -1, physicsClientId=sim.cid)[1] == 1.0
+    info = pb.getDynamicsInfo(sim.body, sim.jw, physicsClientId=sim.cid)
+    assert info[1] == 2.5 and info[6] == 0.0 and info[7] == 0.0 and info[5] == 0.0  # rolling, spinning, restitution
+    sim.close()
+
+
+def test_each_build_has_its_own_client(E, pb):
+    a, b = E.build(_sc()), E.build(_sc())
+    assert a.cid != b.cid and pb.isConnected(a.cid) and pb.isConnected(b.cid)
+    cid = a.cid
+    a.close()
+    assert not pb.isConnected(cid) and pb.isConnected(b.cid)
+    b.close()
+
+
+def test_substeps_change_nothing_but_the_call_count(E):
+    from gyrowheel.engines.pybullet_engine.sim import bullet_substep_count
+
+    t = np.arange(0, 51) * 1e-3
+    r1 = E.build(_sc(), substeps=1).run(t)
+    r0 = E.build(_sc()).run(t)
+    assert r1.stats["steps"] == r0.stats["steps"] == 500
+    assert r0.stats["step_calls"] == 50 and r1.stats["step_calls"] == 500
+    np.testing.assert_allclose(r0.q, r1.q, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(r0.u, r1.u, rtol=0, atol=1e-12)
+    assert bullet_substep_count(4 * 2.5e-4, 4, 3) == [4, 4, 4]
+
+
+def test_errors_are_one_line(E):
+    from gyrowheel import scenarios
+    from gyrowheel.engines import SettingsError
+
+    sc = scenarios.from_dict({"name": "f", "description": "f", "duration": 1.0,
+                              "friction": {"model": "bearing", "mu": 0.1}})
+    with pytest.raises(E.EngineError) as e:
+        E.build(sc)
+    assert "\n" not in str(e.value) and "bearing" in str(e.value)
+    with pytest.raises(SettingsError, match="unknown setting"):
+        E.build(_sc(), nonsense=1)
+
+
+def test_pybullet_preset_fills_pybullets_defaults(E):
+    s = E.effective_settings({"preset": "pybullet", "dt": 1e-3})
+    assert s["dt"] == 1e-3  # given explicitly: kept
+    for k, v in E.PYBULLET_DEFAULTS.items():
+        if k != "dt":
+            assert s[k] == v, k
+
+
+# ---------------------------------------------------------------------------------------------
+# short-horizon agreement with the Kane reference (1 s, engine defaults, dt = 1e-4 s).
+# Measured (docs/engines/pybullet.md, "Short horizon", bench/results/pybullet_short.csv):
+#   scenario           lean   heading  path     heading change
+#   paper_robot        0.053  0.36     4.5 mm   33.8 deg
+#   paper_disk         0.072  0.63     12.2 mm  81.2 deg
+#   steady_turn_robot  0.0016 0.20     4.5 mm   33.9 deg
+#   steady_turn_disk   0.032  0.47     10.7 mm  74.4 deg
+# Tolerances below are these x ~3 (headroom for other platforms' floating point; the errors are
+# deterministic here).
+
+SHORT = {  # name: (lean deg, heading deg, path m, minimal heading change deg)
+    "paper_robot": (0.16, 1.1, 0.015, 25.0),
+    "paper_disk": (0.22, 1.9, 0.037, 60.0),
+    "steady_turn_robot": (0.005, 0.6, 0.015, 25.0),
+    "steady_turn_disk": (0.1, 1.4, 0.033, 55.0),
+}
+
+
+@pytest.mark.parametrize("name", list(SHORT))
+def test_short_horizon_agreement(E, reference, name):
+    from gyrowheel import engines
+
+    lean, heading, path, turned = SHORT[name]
+    ref = reference(name, 1.0)
+    tr = engines.simulate("pybullet", _sc(name), duration=1.0)
+    assert tr.stop.reason == "end" and len(tr) == len(ref)
+    np.testing.assert_array_equal(tr.t, ref.t)
+    dq = tr.q - ref.q
+    assert np.degrees(np.abs(dq[:, 1]).max()) < lean
+    assert np.degrees(np.abs(dq[:, 0]).max()) < heading
+    assert np.hypot(dq[:, 3], dq[:, 4]).max() < path
+    assert np.degrees(abs(tr["q1"][-1] - tr["q1"][0])) > turned  # something happened
+    assert tr["q1"][0] == _sc(name).initial.q1 and tr["q3"][0] == _sc(name).initial.q3
+    for col in ("slip", "penetration", "engine_energy", "contact_depth"):
+        assert np.all(np.isfinite(tr[col])), col
+    # slip: median 0.15 mm/s, rare micro-hops up to 31 mm/s within 1 s (docs: "The slip floor")
+    assert np.median(tr["slip"]) < 1e-3 and tr["slip"].max() < 0.1
+    assert tr.meta["stats"]["engine_s"] > 0
+
+
+def test_inputs_tilt_and_drive_torque(E):
+    """T1eq sine (the tilt motor tracks q7(t)) and a T2 step (a joint torque on the wheel), 1 s.
+    Measured (docs/engines/pybullet.md, "Inputs"): q7 6.5e-11 rad, lean 0.044 deg, heading
+    0.30 deg, path 4.2 mm, u3 0.023 rad/s (T2 is applied at the start of each step: first order);
+    tolerances x ~3."""
+    from gyrowheel import engines, scenarios
+
+    sc = scenarios.from_dict({
+        "name": "inputs", "description": "inputs", "duration": 1.0,
+        "initial": {"q2_deg": 20.0, "u3": 15.0, "Omega": 1500.0},
+        "inputs": {"T1eq": {"type": "sine", "amplitude": 0.2, "frequency": 1.0},
+                   "T2": {"type": "step", "t0": 0.2, "after": 0.3, "rise": 0.05}}})
+    ref = engines.simulate("kane", sc, {"rtol": 1e-12, "atol": 1e-12})
+    tr = engines.simulate("pybullet", sc)
+    dq = tr.q - ref.q
+    assert np.abs(dq[:, 5]).max() < 1e-9
+    assert np.degrees(np.abs(dq[:, 1]).max()) < 0.13
+    assert np.degrees(np.abs(dq[:, 0]).max()) < 0.9
+    assert np.hypot(dq[:, 3], dq[:, 4]).max() < 0.013
+    assert np.abs(tr.u[:, 2] - ref.u[:, 2]).max() < 0.07
+    assert tr["u3"][-1] - tr["u3"][0] > 0.5  # the drive torque did something
+    assert tr.meta["stats"]["step_calls"] == tr.meta["stats"]["steps"]  # varying inputs: one step per call
+
+
+def test_free_rotor_conserves_the_engines_energy(E, reference):
+    """rotor='free': T + V is the invariant (measured drift 0.0032 J of 3416 J in 1 s; x5)."""
+    from gyrowheel import engines
+
+    tr = engines.simulate("pybullet", _sc(), {"rotor": "free"}, duration=1.0)
+    E_ = tr["engine_energy"]
+    assert np.abs(E_ - E_[0]).max() < 0.016
+    assert abs(tr["q8dot"][-1] - 1500.0) > 1e-3  # free indeed
+
+
+def test_cli_simulate(E, tmp_path):
+    from gyrowheel.cli import main
+    from gyrowheel.trajectory import Trajectory
+
+    out = tmp_path / "x.csv"
+    rc = main(["simulate", "--engine", "pybullet", "--scenario", "paper_robot", "--out", str(out),
+               "--dt", "0.00025", "--set", "solver_iterations=100", "--duration", "0.05", "--quiet"])
+    assert rc == 0
+    tr = Trajectory.read_csv(out)
+    assert tr.meta["settings"]["dt"] == 0.00025 and tr.meta["settings"]["solver_iterations"] == 100
+    assert "slip" in tr.extra and "engine_energy" in tr.extra
