@@ -34,7 +34,7 @@ SWEEPS = {
     "pinocchio": [("dop853", {}, "rtol", RTOLS)],
     "mujoco": [(name, {"integrator": name}, "dt", [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4])
                for name in ("RK4", "implicitfast", "implicit", "Euler")],
-    "pybullet": [("default", {}, "dt", [2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4])],
+    "pybullet": [("default", {}, "dt", [2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4, 5e-5])],
     "exudyn": [("default", {}, "dt", [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4])],
 }
 
