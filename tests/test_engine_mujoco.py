@@ -1,0 +1,378 @@
+"""MuJoCo engine: model, mass properties, state mapping, and agreement with the Kane reference.
+
+Tolerances cite the measurements in docs/engines/mujoco.md (produced by bench/mujoco_study.py;
+"short" = its 1 s table at the default settings) and keep about 2x headroom. No timing
+assertions: the machine is shared.
+"""
+
+from conftest import require_engine
+
+import math
+
+import numpy as np
+import pytest
+
+from gyrowheel import engines, kinematics as kin, scenarios
+from gyrowheel.engines.base import EngineError, SettingsError
+from gyrowheel.params import PAPER
+
+
+@pytest.fixture(scope="module")
+def mj():
+    return require_engine("mujoco")
+
+
+@pytest.fixture(scope="module")
+def mujoco_mod(mj):
+    import mujoco
+
+    return mujoco
+
+
+def _model(mj, params=PAPER, **settings):
+    from gyrowheel.engines.base import check_settings
+    from gyrowheel.engines.mujoco_engine import mjcf
+
+    st = check_settings(mj.NAME, mj.SETTINGS, settings)
+    return mjcf.compile_model(params, **mj.model_options(st))
+
+
+# ---------------------------------------------------------------------------- interface
+
+
+def test_interface_and_settings(mj):
+    assert mj.NAME == "mujoco" and mj.KNOB == "dt" and mj.PACKAGES == ("mujoco",)
+    assert "mujoco" in mj.versions()
+    sim = mj.build(scenarios.load("paper_robot"))
+    assert sim.settings["dt"] == 1e-3 and sim.settings["integrator"] == "RK4"
+    with pytest.raises(SettingsError, match="unknown setting 'foo'"):
+        mj.build(scenarios.load("paper_robot"), foo=1)
+    with pytest.raises(SettingsError, match="solref"):
+        mj.build(scenarios.load("paper_robot"), solref="0.002,-1")
+    with pytest.raises(SettingsError, match="integrator"):
+        mj.build(scenarios.load("paper_robot"), integrator="Verlet")
+
+
+def test_friction_models_are_refused_in_one_line(mj):
+    sc = scenarios.from_dict({"name": "f", "duration": 1.0, "friction": {"model": "bearing", "mu": 0.1}})
+    with pytest.raises(EngineError) as e:
+        mj.build(sc)
+    assert "friction model 'bearing'" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_model_compiles_from_strings_for_the_scenarios_params(mj, mujoco_mod):
+    p = PAPER.replace(Rw=0.2, Mp=3.0)
+    m = _model(mj, p)
+    assert m.nq == 8 and m.nu == 3
+    assert m.body("carrier").mass[0] == 3.0
+    assert m.geom("rim").size[0] == 0.2
+    disk = _model(mj, PAPER.replace(Rg=0.0))
+    assert disk.nq == 6 and disk.nu == 1  # no rotor joints, only the drive
+
+
+def test_committed_files_load_and_match_the_generator(mj, mujoco_mod):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    m_file = mujoco_mod.MjModel.from_xml_path(str(root / "models/mjcf/scene.xml"))
+    m_str = _model(mj)
+    assert (m_file.nq, m_file.nv, m_file.nu) == (m_str.nq, m_str.nv, m_str.nu)
+    np.testing.assert_array_equal(m_file.body_mass, m_str.body_mass)
+    np.testing.assert_array_equal(m_file.body_inertia, m_str.body_inertia)
+    assert m_file.opt.timestep == m_str.opt.timestep
+    # the keyframe is the paper's initial state, rolling without slip
+    d = mujoco_mod.MjData(m_file)
+    mujoco_mod.mj_resetDataKeyframe(m_file, d, 0)
+    assert d.qpos[4] == pytest.approx(math.radians(20.0)) and d.qvel[5] == 15.0 and d.qvel[7] == 1500.0
+
+
+# ---------------------------------------------------------------------- mass properties
+
+
+def test_mass_properties(mj, mujoco_mod):
+    p = PAPER
+    ci = mj.SETTINGS["carrier_inertia"].default
+    for params, rotor_inertia in ((p, (p.I_G, p.I_G, 2 * p.I_G)), (p.replace(Rg=0.0), (0.0, 0.0, 0.0))):
+        m = _model(mj, params)
+        d = mujoco_mod.MjData(m)
+        assert m.body("carrier").mass[0] == params.Mp
+        assert m.body("wheel").mass[0] == params.Mw
+        assert m.body("rotor").mass[0] == params.Mg
+        np.testing.assert_allclose(m.body("wheel").inertia, [params.I_C, params.I_C, 2 * params.I_C], rtol=1e-15)
+        np.testing.assert_allclose(m.body("rotor").inertia, rotor_inertia, rtol=1e-15, atol=0)
+        np.testing.assert_allclose(m.body("carrier").inertia, [ci, ci, ci], rtol=1e-15)
+        assert mujoco_mod.mj_getTotalmass(m) == pytest.approx(params.M, rel=1e-15)
+        # centre of mass at C*, at an arbitrary configuration
+        d.qpos[:] = np.r_[[0.3, -0.2, 0.15, 0.7, 0.35, 1.1], [0.4, 2.0][: m.nq - 6]]
+        mujoco_mod.mj_forward(m, d)
+        np.testing.assert_allclose(d.subtree_com[m.body("carrier").id], [0.3, -0.2, 0.15], atol=1e-15)
+        # every body's mass centre is C* (PHYSICS.md: all mass centres coincide)
+        for b in ("carrier", "wheel", "rotor"):
+            np.testing.assert_allclose(d.xipos[m.body(b).id], [0.3, -0.2, 0.15], atol=1e-15)
+
+
+def _expected_mass_matrix(params, qpos, carrier_inertia, armature):
+    """M(q) from the parameters and gyrowheel.kinematics (independent of MuJoCo): the Jacobians
+    of each body's angular velocity come from kinematics.body_velocities with unit joint rates;
+    every body's mass centre moves with (xdot, ydot, zdot)."""
+    rotor = len(qpos) == 8
+    q1, q2, q3 = qpos[3:6]
+    q7, q8 = (qpos[6], qpos[7]) if rotor else (0.0, 0.0)
+    n = len(qpos)
+    J = {k: np.zeros((3, n)) for k in ("B", "C", "G")}
+    for j in range(n):
+        e = np.zeros(8)
+        e[j] = 1.0
+        # joint rates -> the paper's speeds: u1 = -q2dot, u2 = q1dot cos q2, u3 = q1dot sin q2 + q3dot
+        bv = kin.body_velocities(q1, q2, q7, -e[4], e[3] * np.cos(q2), e[3] * np.sin(q2) + e[5], e[6], e[7],
+                                 params.Rw)
+        J["B"][:, j], J["C"][:, j], J["G"][:, j] = bv["w_B"], bv["w_C"], bv["w_G"]
+    Jv = np.zeros((3, n))
+    Jv[:, :3] = np.eye(3)
+    RC = kin.R_AC(q1, q2, q3)
+    I_C = RC @ np.diag([params.I_C, params.I_C, 2 * params.I_C]) @ RC.T
+    M = params.M * Jv.T @ Jv + J["C"].T @ I_C @ J["C"] + carrier_inertia * J["B"].T @ J["B"]
+    if rotor:
+        RG = kin.R_AG(q1, q2, q7, q8)
+        I_G = RG @ np.diag([params.I_G, params.I_G, 2 * params.I_G]) @ RG.T
+        M = M + J["G"].T @ I_G @ J["G"]
+    return M + np.diag(armature)
+
+
+@pytest.mark.parametrize("params", [PAPER, PAPER.replace(Rg=0.0)], ids=["robot", "disk"])
+def test_mass_matrix_and_bias_forces_against_the_parameters(mj, mujoco_mod, params):
+    m = _model(mj, params)
+    d = mujoco_mod.MjData(m)
+    ci = mj.SETTINGS["carrier_inertia"].default
+    rng = np.random.default_rng(7)
+    qpos = np.array([0.3, -0.2, 0.15, 0.7, 0.35, 1.1, 0.4, 2.0])[: m.nq]
+    qvel = rng.normal(size=m.nv)
+    d.qpos[:], d.qvel[:] = qpos, qvel
+    mujoco_mod.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco_mod.mj_fullM(m, d, M)
+    Me = _expected_mass_matrix(params, qpos, ci, m.dof_armature)
+    np.testing.assert_allclose(M, Me, rtol=0, atol=1e-14 * np.abs(Me).max())
+    # Coriolis, centrifugal and gravity: c = Mdot v - 1/2 d(v' M v)/dq + g terms (Lagrange)
+    eps = 1e-6
+    dM = [(_expected_mass_matrix(params, qpos + eps * np.eye(m.nq)[k], ci, m.dof_armature)
+           - _expected_mass_matrix(params, qpos - eps * np.eye(m.nq)[k], ci, m.dof_armature)) / (2 * eps)
+          for k in range(m.nq)]
+    c = sum(dM[k] * qvel[k] for k in range(m.nq)) @ qvel - 0.5 * np.array([qvel @ dMk @ qvel for dMk in dM])
+    c[2] += params.M * params.g
+    np.testing.assert_allclose(d.qfrc_bias, c, rtol=0, atol=1e-8)
+
+
+def test_rim_touches_where_the_analytic_model_does(mj, mujoco_mod):
+    """MuJoCo's plane-ellipsoid contact is the rim's lowest point: its depth matches the
+    ellipsoid's analytic height to 1e-12 m, it lies w^2 sin(q2) / h ~ w^2 tan(q2) / Rw off the
+    wheel plane (2.1 um at 20 deg for w = 1 mm), and so within 1e-5 tan(q2) m of the knife
+    edge's contact point."""
+    from gyrowheel.engines.mujoco_engine import mapping
+
+    m = _model(mj)
+    d = mujoco_mod.MjData(m)
+    w = mj.SETTINGS["rim_halfwidth"].default
+    for q2 in np.radians([5.0, 20.0, -25.0, 40.0]):
+        for q3 in (0.0, 1.3, 4.0):
+            d.qpos[:] = [0.2, -0.1, 0.0, 0.4, q2, q3, 0.0, 0.0]
+            h = mapping.rim_height(q2, PAPER.Rw, "ellipsoid", w)
+            d.qpos[2] = h - 1e-6  # 1 um into the floor
+            mujoco_mod.mj_forward(m, d)
+            assert d.ncon == 1
+            c = d.contact[0]
+            assert c.dist == pytest.approx(-1e-6, abs=1e-12)
+            RB = kin.R_AB(0.4, q2)
+            P_knife = d.body("wheel").xpos - PAPER.Rw * RB[:, 1]
+            # the ellipsoid's support point is -w^2 sin(q2) / h along b3; MuJoCo's contact point is
+            # midway through the 1 um overlap, 0.5 um up along a_z (whose b3 component is sin q2)
+            off_plane = np.dot(c.pos - d.body("wheel").xpos, RB[:, 2])
+            assert off_plane == pytest.approx(-w**2 * np.sin(q2) / h + 0.5e-6 * np.sin(q2), rel=1e-9, abs=1e-15)
+            assert np.linalg.norm((c.pos - P_knife)[:2]) < 1e-5 * abs(np.tan(q2)) + 1e-9
+
+
+# ------------------------------------------------------------------------- state mapping
+
+
+def _states():
+    """Asymmetric states: every coordinate and speed nonzero, q2 of both signs."""
+    rng = np.random.default_rng(3)
+    q = np.column_stack([rng.uniform(-3, 3, 6), rng.uniform(-1.2, 1.2, 6), rng.uniform(-9, 9, 6),
+                         rng.uniform(-2, 2, 6), rng.uniform(-2, 2, 6), rng.uniform(-0.5, 0.5, 6)])
+    u = rng.uniform(-20, 20, (6, 3))
+    return q, u
+
+
+@pytest.mark.parametrize("rotor", [True, False], ids=["robot", "disk"])
+def test_mapping_round_trip(mj, rotor):
+    from gyrowheel.engines.mujoco_engine import mapping
+
+    lay = mapping.layout(rotor)
+    q, u = _states()
+    if not rotor:
+        q[:, 5] = 0.0
+    for i in range(len(q)):
+        qpos, qvel = mapping.to_engine(q[i], u[i], 0.3, 1500.0, PAPER.Rw, lay)
+        q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay, q7=None if rotor else q[i:i + 1, 5])
+        np.testing.assert_allclose(q_back[0], q[i], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(u_back[0], u[i], rtol=0, atol=1e-12)
+    # and all at once
+    qpos, qvel = mapping.to_engine(q, u, 0.3, 1500.0, PAPER.Rw, lay)
+    q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay, q7=None if rotor else q[:, 5])
+    np.testing.assert_allclose(q_back, q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(u_back, u, rtol=0, atol=1e-12)
+
+
+def test_mapping_round_trip_of_reference_states(mj, reference):
+    from gyrowheel.engines.mujoco_engine import mapping
+
+    ref = reference("paper_robot", 1.0)
+    lay = mapping.layout(True)
+    idx = [0, 137, 501, 999]
+    qpos, qvel = mapping.to_engine(ref.q[idx], ref.u[idx], 0.0, 1500.0, PAPER.Rw, lay)
+    q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay)
+    np.testing.assert_allclose(q_back, ref.q[idx], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(u_back, ref.u[idx], rtol=0, atol=1e-12)
+
+
+def test_chain_is_the_papers_geometry(mj, mujoco_mod):
+    """MuJoCo's own body poses and velocities equal gyrowheel.kinematics at mapped states."""
+    from gyrowheel.engines.mujoco_engine import mapping
+
+    m = _model(mj)
+    d = mujoco_mod.MjData(m)
+    lay = mapping.layout(True)
+    q, u = _states()
+    v6 = np.zeros(6)
+    for i in range(len(q)):
+        q7d, Om = 0.3, 1500.0
+        qpos, qvel = mapping.to_engine(q[i], u[i], q7d, Om, PAPER.Rw, lay, q8=0.9)
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        mujoco_mod.mj_forward(m, d)
+        q1, q2, q3, q4, q5, q7 = q[i]
+        np.testing.assert_allclose(d.body("carrier").xmat.reshape(3, 3), kin.R_AB(q1, q2), atol=1e-14)
+        np.testing.assert_allclose(d.body("wheel").xmat.reshape(3, 3), kin.R_AC(q1, q2, q3), atol=1e-14)
+        np.testing.assert_allclose(d.body("rotor").xmat.reshape(3, 3), kin.R_AG(q1, q2, q7, 0.9), atol=1e-14)
+        np.testing.assert_allclose(d.body("wheel").xpos, kin.centre(q1, q2, q4, q5, PAPER.Rw), atol=1e-14)
+        bv = kin.body_velocities(q1, q2, q7, *u[i], q7d, Om, PAPER.Rw)
+        for body, w in (("carrier", "w_B"), ("wheel", "w_C"), ("rotor", "w_G")):
+            mujoco_mod.mj_objectVelocity(m, d, mujoco_mod.mjtObj.mjOBJ_BODY, m.body(body).id, v6, 0)
+            np.testing.assert_allclose(v6[:3], bv[w], atol=1e-11 * (1 + np.abs(bv[w]).max()))
+            np.testing.assert_allclose(v6[3:], bv["v_C"], atol=1e-12)
+
+
+def test_no_slip_at_t0(mj, mujoco_mod):
+    """The mapped initial state rolls without slip: MuJoCo's own velocity of the wheel's material
+    point at the ideal contact (C* - Rw b2, from MuJoCo's frames) is zero at t = 0. MuJoCo's
+    contact point is midway through the ellipsoid's 0.37 um overlap with the floor, 2 um off the
+    wheel plane: the material point there moves at u3 * 0.56 um = 8e-6 m/s."""
+    sim = mj.build(scenarios.load("paper_robot"))
+    m, d = sim.model, sim.data
+    mujoco_mod.mj_setState(m, d, sim.state0, sim.spec)
+    mujoco_mod.mj_forward(m, d)
+    assert d.ncon == 1
+    v6 = np.zeros(6)
+    mujoco_mod.mj_objectVelocity(m, d, mujoco_mod.mjtObj.mjOBJ_BODY, m.body("wheel").id, v6, 0)
+    b2 = d.body("carrier").xmat.reshape(3, 3)[:, 1]  # the carrier's frame is B
+    r = -PAPER.Rw * b2
+    v_point = v6[3:] + np.cross(v6[:3], r)
+    assert np.linalg.norm(v_point) < 1e-12
+    sens = d.sensor("rim_contact").data  # found, force (3), dist, linvel (3) in the contact frame
+    assert sens[0] > 0 and np.hypot(sens[6], sens[7]) < 2e-5
+    tr = engines.simulate("mujoco", scenarios.load("paper_robot"), {}, duration=0.002)
+    assert tr["slip"][0] < 1e-12
+
+
+# ------------------------------------------------------------- agreement with the reference
+
+# Maximum errors over 1 s at the default settings; measured values are the "short" table of
+# docs/engines/mujoco.md (bench/mujoco_study.py short), asserted with ~2x headroom because the
+# soft contact makes the gyro robot's nutation sensitive to small changes (see "Robustness").
+SHORT = {
+    # scenario: (lean deg, heading deg, path mm, min |heading change| deg)
+    "paper_robot": (0.12, 0.45, 1.0, 20.0),         # measured 0.056, 0.216, 0.44; turns -33.8 deg
+    "paper_disk": (0.40, 0.80, 4.0, 50.0),          # measured 0.197, 0.379, 2.00; turns -81.2 deg
+    "steady_turn_robot": (0.015, 0.06, 1.0, 20.0),  # measured 0.0052, 0.024, 0.41; turns -33.9 deg
+    "steady_turn_disk": (0.05, 0.16, 1.6, 50.0),    # measured 0.023, 0.077, 0.77; turns -74.4 deg
+}
+
+
+@pytest.mark.parametrize("name", list(SHORT))
+def test_short_horizon_agreement(mj, reference, name):
+    lean_tol, head_tol, path_tol, turn_min = SHORT[name]
+    sc = scenarios.load(name)
+    ref = reference(name, 1.0)
+    tr = engines.simulate("mujoco", sc, {}, duration=1.0)
+    assert tr.stop.reason == "end" and len(tr.t) == len(ref.t)
+    np.testing.assert_array_equal(tr.t, ref.t)
+    lean = np.degrees(np.abs(tr["q2"] - ref["q2"]).max())
+    head = np.degrees(np.abs(kin.unwrap_like(tr["q1"], sc.initial.q1) - kin.unwrap_like(ref["q1"], sc.initial.q1)).max())
+    path = 1e3 * np.hypot(tr["q4"] - ref["q4"], tr["q5"] - ref["q5"]).max()
+    assert lean < lean_tol and head < head_tol and path < path_tol, (lean, head, path)
+    # something happened: the robot really turned (and so did the engine)
+    assert abs(np.degrees(tr["q1"][-1] - tr["q1"][0])) > turn_min
+    # the wheel rolled: the slip stayed small (measured <= 0.05 m/s, mostly at contact losses)
+    assert np.median(tr["slip"]) < 5e-3
+
+
+def test_energy_balance(mj):
+    """Held rotor: the Jacobi integral is the invariant (drift 1.6e-3 J in 1 s, docs "short"),
+    MuJoCo's T + V (less the armature) starts at the analytic energy. Free rotor: MuJoCo's own
+    T + V is conserved (measured -2.8e-3 J in 1 s), the analytic column is not (it assumes
+    q8dot = Omega)."""
+    sc = scenarios.load("paper_robot")
+    held = engines.simulate("mujoco", sc, {}, duration=1.0)
+    assert abs(held["jacobi"][-1] - held["jacobi"][0]) < 0.01
+    # the same potential (C* at Rw cos q2) and kinetic energy; 1e-6 J: the 1.1e9 J of the spin
+    # armature are subtracted from MuJoCo's kinetic energy (measured difference 1.1e-7 J)
+    assert held["engine_energy"][0] == pytest.approx(held["energy"][0], abs=1e-6)
+    free = engines.simulate("mujoco", sc, {"rotor": "free"}, duration=1.0)
+    assert abs(free["engine_energy"][-1] - free["engine_energy"][0]) < 0.01
+    assert abs(free["energy"][-1] - free["energy"][0]) > 0.1  # measured -0.97 J: not the invariant
+
+
+def test_time_varying_inputs(mj):
+    """The tilt follows q7(t) (servo + feed-forward on a stiff armature; measured 1.0e-6 rad) and
+    T2 drives the wheel (the change of u3 matches the reference to 1 %)."""
+    sc = scenarios.from_dict({
+        "name": "tilt_drive", "duration": 1.0, "initial": {"q2_deg": 20.0, "u3": 15.0, "Omega": 1500.0},
+        "inputs": {"T1eq": {"type": "sine", "amplitude": 0.3, "frequency": 1.0},
+                   "T2": {"type": "step", "t0": 0.2, "before": 0.0, "after": 0.5, "rise": 0.1}}})
+    ref = engines.simulate("kane", sc, {"rtol": 1e-12, "atol": 1e-12})
+    tr = engines.simulate("mujoco", sc, {})
+    assert np.abs(tr["q7"] - ref["q7"]).max() < 5e-6
+    du_ref, du_mj = ref["u3"][-1] - ref["u3"][0], tr["u3"][-1] - tr["u3"][0]
+    assert du_ref > 1.0 and du_mj == pytest.approx(du_ref, rel=0.01)
+
+
+def test_fall_stop_and_off_grid_samples(mj, reference):
+    """A fall stops the run at the step that reached the fall angle (the reference's event time
+    within two steps), and sample times off the step grid are interpolated."""
+    sc = scenarios.from_dict({"name": "low_fall", "duration": 1.0, "params": {"Rg": 0.0},
+                              "initial": {"q2_deg": 20.0, "u3": 15.0}, "events": {"fall_angle_deg": 22.0}})
+    ref = engines.simulate("kane", sc, {"rtol": 1e-12, "atol": 1e-12})
+    tr = engines.simulate("mujoco", sc, {})
+    assert ref.stop.reason == "fall" and tr.stop.reason == "fall"
+    assert tr.t[-1] == tr.stop.t and abs(tr.stop.t - ref.stop.t) < 2e-3
+    assert abs(math.degrees(tr["q2"][-1])) >= 22.0
+    off = engines.simulate("mujoco", scenarios.load("paper_robot"), {"dt": 7e-4}, duration=0.1, sample=1e-3)
+    assert off.t[-1] == pytest.approx(0.1) and len(off.t) == 101
+    assert off["q2"][0] == scenarios.load("paper_robot").initial.q2
+    ref = reference("paper_robot", 1.0)
+    assert np.degrees(np.abs(off["q2"] - ref["q2"][:101]).max()) < 0.05
+
+
+def test_cli_simulate(mj, tmp_path):
+    from gyrowheel.cli import main
+    from gyrowheel.trajectory import Trajectory
+
+    out = tmp_path / "x.csv"
+    rc = main(["simulate", "--engine", "mujoco", "--scenario", "paper_robot", "--out", str(out), "--dt", "0.001",
+               "--integrator", "RK4", "--set", "cone=elliptic", "--duration", "0.2", "--quiet"])
+    assert rc == 0
+    tr = Trajectory.read_csv(out)
+    for col in ("slip", "penetration", "engine_energy", "energy", "jacobi"):
+        assert col in tr.columns
+    assert tr.meta["settings"]["cone"] == "elliptic" and tr.meta["stats"]["engine_s"] > 0
+    assert main(["simulate", "--engine", "mujoco", "--scenario", "paper_robot", "--out", str(out),
+                 "--set", "nope=1", "--quiet"]) == 2
