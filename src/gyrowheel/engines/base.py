@@ -67,6 +67,17 @@ class Simulation(Protocol):
         ...
 
 
+def _to_bool(v) -> bool:
+    """True/False, 1/0, or the strings true/false/yes/no/on/off (bool("false") would be True)."""
+    if isinstance(v, bool):
+        return v
+    if isinstance(v, (int, float)) and v in (0, 1):
+        return bool(v)
+    if isinstance(v, str) and v.strip().lower() in ("true", "yes", "on", "1", "false", "no", "off", "0"):
+        return v.strip().lower() in ("true", "yes", "on", "1")
+    raise ValueError(v)
+
+
 def check_settings(engine: str, schema: dict, given: dict) -> dict:
     """Fill defaults, reject unknown names and bad values; returns the effective settings."""
     out = {}
@@ -79,7 +90,7 @@ def check_settings(engine: str, schema: dict, given: dict) -> dict:
             out[k] = None
             continue
         try:
-            v = s.type(v)
+            v = _to_bool(v) if s.type is bool else s.type(v)
         except (TypeError, ValueError):
             raise SettingsError(f"engine {engine!r}: setting {k}={v!r}: expected {s.type.__name__}") from None
         if s.choices is not None and v not in s.choices:
