@@ -318,8 +318,9 @@ def test_short_horizon_agreement(mj, reference, name):
 def test_energy_balance(mj):
     """Held rotor: the Jacobi integral is the invariant (drift 1.6e-3 J in 1 s, docs "short"),
     MuJoCo's T + V (less the armature) starts at the analytic energy. Free rotor: MuJoCo's own
-    T + V is conserved (measured -2.8e-3 J in 1 s), the analytic column is not (it assumes
-    q8dot = Omega)."""
+    T + V is conserved (measured -2.8e-3 J in 1 s), and so is the harness's analytic T + V, which
+    then takes the rotor's rate from the q8dot column (measured 2.6e-3 J); evaluated with the
+    constant Omega instead it would drift by -0.97 J, so the check can tell the two apart."""
     sc = scenarios.load("paper_robot")
     held = engines.simulate("mujoco", sc, {}, duration=1.0)
     assert abs(held["jacobi"][-1] - held["jacobi"][0]) < 0.01
@@ -328,7 +329,8 @@ def test_energy_balance(mj):
     assert held["engine_energy"][0] == pytest.approx(held["energy"][0], abs=1e-6)
     free = engines.simulate("mujoco", sc, {"rotor": "free"}, duration=1.0)
     assert abs(free["engine_energy"][-1] - free["engine_energy"][0]) < 0.01
-    assert abs(free["energy"][-1] - free["energy"][0]) > 0.1  # measured -0.97 J: not the invariant
+    assert abs(free["energy"][-1] - free["energy"][0]) < 0.01
+    assert abs(free["q8dot"][-1] - 1500.0) > 1e-3  # the rotor really ran free
 
 
 def test_time_varying_inputs(mj):
