@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from ..integrate import dop853_coefficients as _dc
+from ..integrate.dop853_kernels import dense_coeffs, dense_point, error_norm, stage
 from .rhs import N_EVENTS, N_STATE, events, rhs
 
 __all__ = ["METHODS", "solve", "COEFFS"]
@@ -67,21 +68,6 @@ def _initial_step(t0, x0, f0, p, t_end, rtol, atol, max_step):
 
 
 @numba.njit(cache=True)
-def _dense_eval(Fd, x_old, theta, out):
-    """SciPy's Dop853DenseOutput: Horner-like evaluation at theta in [0, 1]."""
-    n = x_old.shape[0]
-    for j in range(n):
-        y = 0.0
-        for i in range(Fd.shape[0]):
-            y += Fd[Fd.shape[0] - 1 - i, j]
-            if i % 2 == 0:
-                y *= theta
-            else:
-                y *= 1.0 - theta
-        out[j] = y + x_old[j]
-
-
-@numba.njit(cache=True)
 def _hermite_eval(x_old, f_old, x_new, f_new, h, theta, out):
     """Cubic Hermite interpolation between two steps (used by the RK4 method)."""
     t2 = theta * theta
@@ -99,7 +85,7 @@ def _interp(method, Fd, x_old, f_old, x_new, f_new, h, theta, out):
     if method == 2:
         _hermite_eval(x_old, f_old, x_new, f_new, h, theta, out)
     else:
-        _dense_eval(Fd, x_old, theta, out)
+        dense_point(Fd, x_old, theta, out)
 
 
 @numba.njit(cache=True)
@@ -175,38 +161,13 @@ def solve(p, t0, x0, h_in, t_end, t_out, Y_out, k_out, method, rtol, atol, max_s
             else:  # DOP853 step
                 K[0, :] = f
                 for s in range(1, 12):
-                    for j in range(n):
-                        acc = 0.0
-                        for m in range(s):
-                            acc += A[s, m] * K[m, j]
-                        tmp[j] = x[j] + hs * acc
+                    stage(K, s, A, x, hs, tmp)
                     rhs(t + C[s] * hs, tmp, p, K[s])
-                for j in range(n):
-                    acc = 0.0
-                    for m in range(12):
-                        acc += B[m] * K[m, j]
-                    x_new[j] = x[j] + hs * acc
+                stage(K, 12, A, x, hs, x_new)  # A[12, :12] = B
                 rhs(t + hs, x_new, p, f_new)
                 K[12, :] = f_new
                 nfev += 12
-                if fixed:
-                    err = 0.0
-                else:
-                    e5 = 0.0
-                    e3 = 0.0
-                    for j in range(n):
-                        sc = atol + max(abs(x[j]), abs(x_new[j])) * rtol
-                        a5 = 0.0
-                        a3 = 0.0
-                        for m in range(13):
-                            a5 += E5[m] * K[m, j]
-                            a3 += E3[m] * K[m, j]
-                        e5 += (a5 / sc) ** 2
-                        e3 += (a3 / sc) ** 2
-                    if e5 == 0.0 and e3 == 0.0:
-                        err = 0.0
-                    else:
-                        err = hs * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+                err = 0.0 if fixed else error_norm(K, E3, E5, x, x_new, hs, rtol, atol)
             finite = True
             for j in range(n):
                 if not math.isfinite(x_new[j]) or not math.isfinite(f_new[j]):
@@ -245,23 +206,10 @@ def solve(p, t0, x0, h_in, t_end, t_out, Y_out, k_out, method, rtol, atol, max_s
         need_dense = crossed or (k_out < t_out.shape[0] and t_out[k_out] <= t_new)
         if need_dense and method != 2:
             for s in range(13, 16):
-                for j in range(n):
-                    acc = 0.0
-                    for m in range(s):
-                        acc += A[s, m] * K[m, j]
-                    tmp[j] = x[j] + hs * acc
+                stage(K, s, A, x, hs, tmp)
                 rhs(t + C[s] * hs, tmp, p, K[s])
             nfev += 3
-            for j in range(n):
-                dy = x_new[j] - x[j]
-                Fd[0, j] = dy
-                Fd[1, j] = hs * f[j] - dy
-                Fd[2, j] = 2.0 * dy - hs * (f_new[j] + f[j])
-                for r in range(4):
-                    acc = 0.0
-                    for m in range(16):
-                        acc += D[r, m] * K[m, j]
-                    Fd[3 + r, j] = hs * acc
+            dense_coeffs(K, D, x, x_new, f_new, hs, Fd)
         t_stop = t_new
         if crossed:
             # earliest root over all crossing events, by bisection on the dense output

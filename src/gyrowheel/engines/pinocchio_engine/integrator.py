@@ -19,6 +19,10 @@ import numba
 import numpy as np
 
 from ...integrate import dop853_coefficients as _dc
+from ...integrate.dop853_kernels import dense_coeffs as _dense_coeffs
+from ...integrate.dop853_kernels import dense_point
+from ...integrate.dop853_kernels import error_norm as _error_norm
+from ...integrate.dop853_kernels import stage as _stage
 
 __all__ = ["Dop853"]
 
@@ -32,67 +36,12 @@ _EXPONENT = -1.0 / 8.0  # -1 / (error estimator order 7 + 1)
 
 
 @numba.njit(cache=True)
-def _stage(K, s, A, y, h, out):
-    """out = y + h sum_{m < s} A[s, m] K[m]."""
-    n = y.shape[0]
-    for j in range(n):
-        acc = 0.0
-        for m in range(s):
-            acc += A[s, m] * K[m, j]
-        out[j] = y[j] + h * acc
-
-
-@numba.njit(cache=True)
-def _error_norm(K, E3, E5, y, y_new, h, rtol, atol):
-    """SciPy's DOP853 error norm (K rows 0..12)."""
-    n = y.shape[0]
-    e5 = 0.0
-    e3 = 0.0
-    for j in range(n):
-        sc = atol + max(abs(y[j]), abs(y_new[j])) * rtol
-        a5 = 0.0
-        a3 = 0.0
-        for m in range(13):
-            a5 += E5[m] * K[m, j]
-            a3 += E3[m] * K[m, j]
-        e5 += (a5 / sc) ** 2
-        e3 += (a3 / sc) ** 2
-    if e5 == 0.0 and e3 == 0.0:
-        return 0.0
-    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
-
-
-@numba.njit(cache=True)
-def _dense_coeffs(K, D, y_old, y, f_new, h, F):
-    n = y.shape[0]
-    for j in range(n):
-        dy = y[j] - y_old[j]
-        F[0, j] = dy
-        F[1, j] = h * K[0, j] - dy
-        F[2, j] = 2.0 * dy - h * (f_new[j] + K[0, j])
-        for r in range(D.shape[0]):
-            acc = 0.0
-            for m in range(16):
-                acc += D[r, m] * K[m, j]
-            F[3 + r, j] = h * acc
-
-
-@numba.njit(cache=True)
 def _dense_eval(F, y_old, t_old, h, ts, out):
-    """out[:, k] = the dense output at ts[k] (SciPy's Dop853DenseOutput)."""
-    n = y_old.shape[0]
-    nf = F.shape[0]
+    """out[:, k] = the dense output at ts[k]."""
+    row = np.empty(y_old.shape[0])
     for k in range(ts.shape[0]):
-        x = (ts[k] - t_old) / h
-        for j in range(n):
-            acc = 0.0
-            for i in range(nf):
-                acc += F[nf - 1 - i, j]
-                if i % 2 == 0:
-                    acc *= x
-                else:
-                    acc *= 1.0 - x
-            out[j, k] = acc + y_old[j]
+        dense_point(F, y_old, (ts[k] - t_old) / h, row)
+        out[:, k] = row
 
 
 @numba.njit(cache=True)
