@@ -86,3 +86,19 @@ def test_golden_values_agree_with_lagrange(case, lagrange_udot):
     ud = lagrange_udot(x, [q7, q7d, q7dd], [T2 + tb, tr, ty],
                        [par.g, par.M, par.Rw, par.I_C, par.I_G, sc.initial.Omega, par.Mp, par.Mg])
     np.testing.assert_allclose(ud, g["xdot"][5:], rtol=1e-11, atol=1e-11)
+
+
+def test_numeric_eq19_matches_the_right_hand_side():
+    """kane.eq19 / S_matrix (the numeric matrices users get) reproduce the compiled xdot."""
+    from gyrowheel.kane import S_matrix, eq19
+
+    g = GOLDEN[2]  # params, tilt input and drive torque all non-trivial
+    sc = from_dict({"name": "golden", "duration": 1.0, "params": g["params"], "initial": g["initial"],
+                    "inputs": g["inputs"], "friction": g["friction"]})
+    x = np.array(g["x"])
+    q7, q7d, q7dd, T2 = inputs_at(g["t"], pack(sc))
+    e = eq19(sc.params, x[1], q7, x[5:8], q7dd, sc.initial.Omega)
+    assert e.Mtilde.shape == (3, 3) and np.count_nonzero(e.Mtilde - np.diag(np.diag(e.Mtilde))) == 0
+    np.testing.assert_allclose(e.udot(q7d, T2), g["xdot"][5:], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(S_matrix(x[0], x[1], sc.params.Rw) @ x[5:8], g["xdot"][:5], rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(e.Gtilde, [sc.params.g * sc.params.M * sc.params.Rw * math.sin(x[1]), 0, 0], rtol=1e-14)
