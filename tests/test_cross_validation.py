@@ -30,10 +30,12 @@ def test_engine_against_reference(case, reference):
     sc = scenarios.load(case["scenario"])
     ref = reference(case["scenario"], case["horizon"])
     tr = engines.simulate(case["engine"], sc, dict(case.get("settings", {})), duration=case["horizon"])
-    assert tr.stop.reason == "end", tr.stop.message
+    expect = case.get("stop", "end")
+    assert ref.stop.reason == expect, ref.stop.message
+    assert tr.stop.reason == expect, tr.stop.message
     m = metrics.all_metrics(tr, ref)
     failures = {k: (m[k], tol) for k, tol in case["tolerance"].items() if not (m[k] <= tol)}
     assert not failures, f"outside tolerance (value, tolerance): {failures}; measured before: {case['measured']}"
-    # something happened: the robot really turned, as the reference did
+    # something happened: the robot really turned (or fell), as the reference did
     turned = abs(tr["q1"][-1] - tr["q1"][0])
-    assert turned > 0.5 * abs(ref["q1"][-1] - ref["q1"][0]) > 0.3
+    assert turned > 0.5 * abs(ref["q1"][-1] - ref["q1"][0]) > (0.3 if expect == "end" else 0.01)

@@ -199,4 +199,7 @@ def all_metrics(traj: Trajectory, ref: Trajectory, run_walls: list[float] | None
     m["turn_rate_ref"] = turn_rate(ref.t[ref.t <= sim + 1e-12], ref["q1"][ref.t <= sim + 1e-12])
     m["stop"] = traj.stop.reason
     m["stop_t"] = traj.stop.t
+    # when the reference stops at an event (a fall), how far off the engine's stop time is
+    same = traj.stop.reason == ref.stop.reason
+    m["stop_t_err"] = abs(traj.stop.t - ref.stop.t) if same else math.inf
     return m
