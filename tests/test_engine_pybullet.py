@@ -320,7 +320,7 @@ def test_errors_are_one_line(E):
     sc = scenarios.from_dict({"name": "f", "description": "f", "duration": 1.0,
                               "friction": {"model": "bearing", "mu": 0.1}})
     with pytest.raises(E.EngineError) as e:
-        E.build(sc)
+        E.build(sc, model="floating")  # the chain takes the friction torques from its joints
     assert "\n" not in str(e.value) and "bearing" in str(e.value)
     with pytest.raises(SettingsError, match="unknown setting"):
         E.build(_sc(), nonsense=1)
@@ -420,3 +420,20 @@ def test_cli_simulate(E, tmp_path):
     tr = Trajectory.read_csv(out)
     assert tr.meta["settings"]["dt"] == 0.00025 and tr.meta["settings"]["solver_iterations"] == 100
     assert "slip" in tr.extra and "engine_energy" in tr.extra
+
+
+@pytest.mark.parametrize("model", [{"model": "bearing", "mu": 0.1}, {"model": "rolling", "mu": 0.1},
+                                   {"model": "yaw_pitch", "mu_yaw": 0.05, "mu_pitch": 0.02}])
+def test_friction_follows_the_scenarios_law(model, reference):
+    """The friction torques (scenarios.friction, the reference's law) applied per step: the wheel
+    slows as in the reference. Measured over 1 s at the defaults: u3 error 6.7e-3 / 7.0e-3 /
+    2.1e-3 rad/s against a slow-down of 0.39 / 0.40 / 1.15 rad/s (bearing, rolling, yaw_pitch),
+    i.e. 1.7 % / 1.8 % / 0.2 %; asserted: within 5 % of the slow-down, and the slow-down is real."""
+    from gyrowheel import engines, metrics, scenarios
+
+    sc = scenarios.from_dict({"name": "f", "duration": 1.0, "friction": model})
+    ref = engines.simulate("kane", sc, {"rtol": 1e-12, "atol": 1e-12})
+    tr = engines.simulate("pybullet", sc, {})
+    slow = abs(ref["u3"][-1] - ref["u3"][0])
+    assert slow > 0.1
+    assert metrics.trajectory_errors(tr, ref)["err_u3_max"] < 0.05 * slow

@@ -173,9 +173,9 @@ def effective_settings(settings: dict) -> dict:
 def build(scenario, **settings):
     versions()
     s = effective_settings(settings)
-    if scenario.friction.model != "none":
-        raise EngineError(f"engine {NAME!r}: friction model {scenario.friction.model!r} is not implemented "
-                          "(only 'none'; Bullet's own friction would not be the scenario's law)")
+    if scenario.friction.active and s["model"] == "floating":
+        raise EngineError(f"engine {NAME!r}: friction model {scenario.friction.model!r} needs model = 'chain' "
+                          "(the floating base has no heading joint to take the torques from)")
     from .sim import PyBulletSimulation
 
     return PyBulletSimulation(scenario, s)

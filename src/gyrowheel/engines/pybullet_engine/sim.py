@@ -17,6 +17,7 @@ pb = quiet(__import__, "pybullet")
 
 from ... import kinematics as kin  # noqa: E402
 from ...kane.rhs import inputs_at, pack  # noqa: E402
+from ...scenarios.friction import friction_torques  # noqa: E402
 from ...trajectory import Stop  # noqa: E402
 from ..base import EngineError, RunResult  # noqa: E402
 from . import mapping  # noqa: E402
@@ -164,10 +165,28 @@ class PyBulletSimulation:
                                  force=self.settings["motor_force"], physicsClientId=self.cid)
 
     def _apply_T2(self, t: float):
-        """T2 on the wheel joint: +T2 about b3 on the wheel, -T2 on the carrier (a joint torque)."""
+        """T2 on the wheel joint: +T2 about b3 on the wheel, -T2 on the carrier (a joint torque).
+
+        With a friction model, the scenario's friction torques (scenarios.friction, the same law
+        as the reference's) are evaluated from the joint state at the start of the step and
+        applied for it: the bearing torque joins T2 on the wheel joint, tau_r acts on the wheel
+        about b3 and tau_y on the carrier about a_z (external torques, world frame, cleared by
+        Bullet after each step)."""
         T2 = inputs_at(t, self.p)[3]
-        if T2 != 0.0 or not self.t2_const:
-            pb.setJointMotorControl2(self.body, self.jw, pb.TORQUE_CONTROL, force=T2, physicsClientId=self.cid)
+        c, b = self.cid, self.body
+        fr = self.scenario.friction
+        if fr.active:
+            (q1, q1d), (q2, q2d), (_, q3d) = ((x[0], x[1]) for x in pb.getJointStates(b, [3, 4, self.jw], physicsClientId=c))
+            u1, u2, u3 = -q2d, q1d * math.cos(q2), q1d * math.sin(q2) + q3d
+            tau_b, tau_r, tau_y = friction_torques(fr.code, fr.packed(), q2, u1, u2, u3)
+            T2 += tau_b
+            if tau_r != 0.0:
+                b3 = (math.cos(q2) * math.sin(q1), -math.cos(q2) * math.cos(q1), math.sin(q2))
+                pb.applyExternalTorque(b, self.jw, [tau_r * x for x in b3], pb.WORLD_FRAME, physicsClientId=c)
+            if tau_y != 0.0:
+                pb.applyExternalTorque(b, 4, [0.0, 0.0, tau_y], pb.WORLD_FRAME, physicsClientId=c)
+        if T2 != 0.0 or not self.t2_const or fr.active:
+            pb.setJointMotorControl2(b, self.jw, pb.TORQUE_CONTROL, force=T2, physicsClientId=c)
 
     # state ------------------------------------------------------------------------------
     def set_state(self, jpos, jvel):
@@ -227,7 +246,8 @@ class PyBulletSimulation:
             steps = steps[keep]
             t_out = steps * dt
         n = len(steps)
-        const_inputs = self.t2_const and (self.t1_const_zero or self.bare) and s["rotor"] != "reset"
+        const_inputs = (self.t2_const and (self.t1_const_zero or self.bare) and s["rotor"] != "reset"
+                        and not self.scenario.friction.active)
         fall = math.radians(self.scenario.events.fall_angle_deg)
         JP = np.empty((n, self.n_dof))
         JV = np.empty((n, self.n_dof))
