@@ -1,6 +1,6 @@
 """MuJoCo settings study: every number in docs/engines/mujoco.md comes from this script.
 
-    .venv/bin/python bench/mujoco_study.py            # all sections, ~2-4 min on 2 cores
+    .venv/bin/python bench/mujoco_study.py            # all sections, ~35 s on 2 cores
     .venv/bin/python bench/mujoco_study.py accuracy   # only some sections (names below)
 
 Each row runs the engine with the defaults plus the row's changes and compares it with the
@@ -11,8 +11,9 @@ Kane reference (DOP853, rtol = atol = 1e-12) on the same 1 ms samples over 3 s (
     lost     % of steps at which MuJoCo found no rim contact (the wheel was off the floor)
     slip     mean speed of the wheel's material contact point (mm/s), from the state
     wall     run time per simulated second (ms; the harness's timing), engine = inside rollout
-Timings are the best of 3 runs (the machine is shared: expect +-50 % between sessions);
-compare timings within one table only. Results go to bench/results/mujoco_<section>.csv.
+Timings: the median (and min) of several runs, candidates interleaved in the same run (the
+machine is shared: expect +-30 % between sessions); compare timings within one table only.
+Results go to bench/results/mujoco_<section>.csv.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from __future__ import annotations
 import csv
 import functools
 import math
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -37,7 +39,9 @@ DURATION = 3.0
 # what a user gets who keeps MuJoCo's own defaults (our geometry and inertias kept)
 MUJOCO_DEFAULTS = {"integrator": "Euler", "dt": 0.002, "cone": "pyramidal", "impratio": 1.0,
                    "solref": "0.02,1", "solimp": "0.9,0.95,0.001,0.5,2", "refsafe": True,
-                   "friction": 1.0, "condim": 3}
+                   "friction": 1.0, "condim": 3, "preload": 0.0, "warmstart": True, "island": True}
+# the earlier model: the hinge chain at the settings it shipped with
+HINGE = {"chain": "hinge", "solref": "0.0008,1", "preload": 0.0}
 
 
 @functools.lru_cache(maxsize=None)
@@ -49,25 +53,23 @@ def reference(name: str, duration: float):
 def measure(name: str, settings: dict, duration: float = DURATION, repeats: int = 1) -> dict:
     sc = scenarios.load(name)
     ref = reference(name, duration)
-    best = None
-    for _ in range(repeats):
-        tr = engines.simulate("mujoco", sc, settings, duration=duration, sample=1e-3)
-        if best is None or tr.meta["timing"]["run_s"] < best.meta["timing"]["run_s"]:
-            best = tr
-    tr = best
+    runs = [engines.simulate("mujoco", sc, settings, duration=duration, sample=1e-3) for _ in range(repeats)]
+    tr = runs[0]
     n = min(len(tr.t), len(ref.t))
     lean = np.degrees(np.max(np.abs(tr["q2"][:n] - ref["q2"][:n])))
     head = np.degrees(np.max(np.abs(unwrap_like(tr["q1"][:n], sc.initial.q1)
                                     - unwrap_like(ref["q1"][:n], sc.initial.q1))))
     path = 1e3 * np.max(np.hypot(tr["q4"][:n] - ref["q4"][:n], tr["q5"][:n] - ref["q5"][:n]))
-    tm = tr.meta["timing"]
     st = tr.meta["stats"]
-    sim = tm["simulated_s"] or float("nan")
+    sim = tr.meta["timing"]["simulated_s"] or float("nan")
+    walls = [1e3 * r.meta["timing"]["run_s"] / sim for r in runs]
+    engs = [1e3 * r.meta["stats"]["engine_s"] / sim for r in runs]
     return {
         "scenario": name, "lean_deg": lean, "heading_deg": head, "path_mm": path,
         "lost_pct": 100.0 * st.get("contact_lost_steps", 0) / max(st.get("steps", 1), 1),
         "slip_mm_s": 1e3 * float(np.mean(tr["slip"])),
-        "wall_ms_per_s": 1e3 * tm["run_s"] / sim, "engine_ms_per_s": 1e3 * st["engine_s"] / sim,
+        "wall_ms_per_s": statistics.median(walls), "wall_min": min(walls),
+        "engine_ms_per_s": statistics.median(engs),
         "stop": tr.stop.reason if tr.stop.reason == "end" else f"{tr.stop.reason}@{tr.stop.t:.3g}s",
         "jacobi_drift_J": float(tr["jacobi"][n - 1] - tr["jacobi"][0]),
         "energy_drift_J": float(tr["energy"][n - 1] - tr["energy"][0]),
@@ -101,16 +103,17 @@ def table(section: str, rows: list[dict], cols: tuple) -> None:
     sys.stdout.flush()
 
 
-COLS = ("variant", "lean_deg", "heading_deg", "path_mm", "lost_pct", "slip_mm_s", "wall_ms_per_s",
-        "engine_ms_per_s", "stop")
+COLS = ("variant", "lean_deg", "heading_deg", "path_mm", "lost_pct", "slip_mm_s", "wall_ms_per_s", "stop")
+COLS4 = ("variant", "scenario", "lean_deg", "heading_deg", "path_mm", "lost_pct", "slip_mm_s", "stop")
 
 
-def variants(section: str, rows: list[tuple[str, dict]], scenario: str = "paper_robot", repeats: int = 1):
+def variants(section: str, rows: list[tuple[str, dict]], scenario: str = "paper_robot", repeats: int = 1,
+             names=None):
     out = []
     for label, st in rows:
-        r = measure(scenario, st, repeats=repeats)
-        out.append({"variant": label, **r})
-    table(section, out, COLS)
+        for name in (names or (scenario,)):
+            out.append({"variant": label, **measure(name, st, repeats=repeats)})
+    table(section, out, COLS4 if names else COLS)
     return out
 
 
@@ -134,12 +137,9 @@ SECTIONS = {
         ("Euler 1 ms", {"integrator": "Euler"}),
         ("Euler 0.25 ms", {"integrator": "Euler", "dt": 2.5e-4}),
         ("discrete 1 ms", {"integrator": "discrete"}),
-        ("implicit 1 ms, timeconst 1.5 dt", {"integrator": "implicit", "solref": "0.0015,1"}),
-        ("implicit 1 ms, timeconst 1 dt", {"integrator": "implicit", "solref": "0.001,1"}),
     ], repeats=3),
     "timestep": lambda: variants("timestep", [
-        (f"RK4 {dt * 1e3:g} ms", {"dt": dt}) for dt in (2e-3, 1.25e-3, 1.1e-3, 1e-3, 0.9e-3, 0.8e-3, 0.5e-3,
-                                                        0.25e-3)
+        (f"RK4 {dt * 1e3:g} ms", {"dt": dt}) for dt in (2e-3, 1.5e-3, 1.25e-3, 1e-3, 0.8e-3, 0.5e-3, 0.25e-3)
     ], repeats=3),
     "cone": lambda: variants("cone", [
         ("elliptic (default)", {}),
@@ -149,40 +149,48 @@ SECTIONS = {
     ]),
     "impratio": lambda: variants("impratio", [
         ("1 (default)", {}),
-        ("10", {"impratio": 10.0}),
+        ("1e-2", {"impratio": 1e-2}),
+        ("1e-3", {"impratio": 1e-3}),
+        ("5e-4", {"impratio": 5e-4}),
         ("100", {"impratio": 100.0}),
-        ("1, MuJoCo's solimp and solref 2 dt", {"solimp": "0.9,0.95", "solref": "0.002,1"}),
-        ("100, MuJoCo's solimp and solref 2 dt", {"solimp": "0.9,0.95", "solref": "0.002,1", "impratio": 100.0}),
-    ]),
+    ], names=SCENARIOS),
     "noslip": lambda: variants("noslip", [
         ("0 (default)", {}),
         ("3", {"noslip_iterations": 3}),
-        ("3, pyramidal", {"noslip_iterations": 3, "cone": "pyramidal"}),
     ]),
     "solref": lambda: variants("solref", [
-        (f"timeconst {r:g} dt", dts(r)) for r in (0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 1.0, 1.25, 1.5, 2.0)
+        (f"timeconst {r:g} dt", dts(r)) for r in (0.7, 0.75, 0.8, 0.9, 1.0, 1.2, 1.5, 2.0)
     ] + [
         ("refsafe on (timeconst -> 2 dt)", {"refsafe": True}),
-        ("dampratio 0.7", {"solref": "0.0008,0.7"}),
-        ("dampratio 1.5", {"solref": "0.0008,1.5"}),
-        ("floor keeps MuJoCo's solref 0.02,1 (mixed)", {"floor_solref": "0.02,1"}),
-        ("floor keeps MuJoCo's solimp (mixed)", {"floor_solimp": "0.9,0.95"}),
+        ("normal 0.5 dt, friction and pitch 1 dt", {"solref": "0.0005,1", "solreffriction": "0.001,1",
+                                                    "pitch_solref": "0.001,1"}),
+        ("normal 2 dt, friction and pitch 1 dt", {"solref": "0.002,1", "solreffriction": "0.001,1",
+                                                  "pitch_solref": "0.001,1"}),
+        ("friction 0.8 dt", {"solreffriction": "0.0008,1"}),
+        ("friction 1.2 dt", {"solreffriction": "0.0012,1"}),
+        ("pitch 0.5 dt", {"pitch_solref": "0.0005,1"}),
+        ("pitch 5 dt", {"pitch_solref": "0.005,1"}),
+        ("dampratio 0.7", {"solref": "0.001,0.7"}),
+        ("dampratio 1.5", {"solref": "0.001,1.5"}),
     ]),
+    "preload": lambda: variants("preload", [
+        (f"{F:g} N" + (" (default)" if F == 3e4 else ""), {"preload": F}) for F in (0.0, 1e3, 1e4, 3e4, 1e5)
+    ], names=("paper_robot", "paper_disk")),
     "solimp": lambda: variants("solimp", [
-        (f"d = {d}", {"solimp": f"{d},{d}"}) for d in ("0.9999", "0.9995", "0.999", "0.99", "0.95", "0.9")
+        (f"d = {d}", {"solimp": f"{d},{d}"}) for d in ("0.9999", "0.999", "0.99", "0.9")
     ] + [("MuJoCo's 0.9,0.95,0.001", {"solimp": "0.9,0.95,0.001,0.5,2"})]),
     "condim": lambda: variants("condim", [
         ("3 (default)", {}), ("4", {"condim": 4}), ("6", {"condim": 6}),
     ]),
     "friction": lambda: variants("friction", [
-        ("5 (default)", {}), ("1", {"friction": 1.0}), ("2", {"friction": 2.0}), ("20", {"friction": 20.0}),
+        ("5 (default)", {}), ("1", {"friction": 1.0}), ("2", {"friction": 2.0}), ("0.5", {"friction": 0.5}),
     ]),
     "rotor": lambda: variants("rotor", [
         ("held: armature 1e3 + servo (default)", {}),
         ("held: armature 1e5", {"rotor_armature": 1e5}),
         ("held: armature only (rate 0)", {"rotor_rate": 0.0}),
-        ("servo kv = 1 N m s, no armature", {"rotor": "servo", "rotor_kv": 1.0}),
-        ("servo kv = 5 N m s, no armature", {"rotor": "servo", "rotor_kv": 5.0}),
+        ("hinge chain: servo kv = 1 N m s, no armature", {**HINGE, "rotor": "servo", "rotor_kv": 1.0}),
+        ("hinge chain: servo kv = 5 N m s, no armature", {**HINGE, "rotor": "servo", "rotor_kv": 5.0}),
         ("free rotor (no motor)", {"rotor": "free"}),
         ("tilt armature 1e6", {"tilt_armature": 1e6}),
         ("tilt servo 200 rad/s", {"tilt_omega": 200.0}),
@@ -197,54 +205,160 @@ SECTIONS = {
 
 
 def accuracy():
-    """The four scenarios at the defaults and at MuJoCo's own defaults, 3 s."""
+    """The four scenarios at the defaults, at the earlier hinge chain and at MuJoCo's own
+    defaults, 3 s; timings the median of 5 runs, the settings interleaved per scenario."""
     rows = []
-    for label, st in (("defaults", {}), ("MuJoCo defaults", MUJOCO_DEFAULTS)):
-        for name in SCENARIOS:
-            r = measure(name, st, repeats=3)
+    for name in SCENARIOS:
+        for label, st in (("defaults", {}), ("hinge chain (earlier)", HINGE), ("MuJoCo defaults", MUJOCO_DEFAULTS)):
+            r = measure(name, st, repeats=5)
             rows.append({"settings": label, **r})
     table("accuracy", rows, ("settings", "scenario", "lean_deg", "heading_deg", "path_mm", "lost_pct",
-                             "wall_ms_per_s", "engine_ms_per_s", "jacobi_drift_J", "energy_drift_J",
+                             "wall_ms_per_s", "wall_min", "engine_ms_per_s", "jacobi_drift_J", "energy_drift_J",
                              "heading_change_deg", "stop"))
 
 
+def chain():
+    """Ball vs hinge chain, and the hinge chain with its contact closed (preload) and with the
+    friction softened to balance its nutation growth (impratio 1e-4: R_friction = 1 / M)."""
+    variants("chain", [
+        ("ball (default)", {}),
+        ("hinge, earlier settings", HINGE),
+        ("hinge, defaults (1 dt, preload)", {"chain": "hinge"}),
+        ("hinge, 0.8 dt, preload", {"chain": "hinge", "solref": "0.0008,1"}),
+        ("hinge, 0.8 dt, preload, impratio 1e-4", {"chain": "hinge", "solref": "0.0008,1", "impratio": 1e-4}),
+        ("hinge, 0.25 ms, preload, impratio 1e-4", {"chain": "hinge", "dt": 2.5e-4, "impratio": 1e-4}),
+    ], names=SCENARIOS)
+
+
 def robustness():
-    """The defaults with dt and solref moved by +-10 %: how much of the accuracy is luck."""
+    """The defaults with dt and the contact time constant (normal, friction and pitch together,
+    as a multiple of dt) moved by up to 20 %, and 0.7 dt (below the friction rows' RK4 limit)."""
     rows = []
-    for dt in (0.9e-3, 1.0e-3, 1.1e-3):
-        for r in (0.7, 0.8, 0.9, 1.0):
+    for dt in (0.8e-3, 0.9e-3, 1.0e-3, 1.1e-3, 1.2e-3):
+        for r in (0.7, 0.8, 0.9, 1.0, 1.1, 1.2):
             st = {"dt": dt, "solref": f"{r * dt!r},1"}
             for name in SCENARIOS:
                 m = measure(name, st)
                 rows.append({"dt_ms": dt * 1e3, "timeconst_dt": r, **m})
     table("robustness", rows, ("dt_ms", "timeconst_dt", "scenario", "lean_deg", "heading_deg", "path_mm",
                                "lost_pct", "stop"))
+    summary = []
+    for name in SCENARIOS:
+        for box, lo, hi in (("+-10 %", 0.899, 1.101), ("+-20 %", 0.799, 1.201)):
+            sel = [r for r in rows if r["scenario"] == name and lo <= r["dt_ms"] <= hi and lo <= r["timeconst_dt"] <= hi]
+            summary.append({"scenario": name, "box": box, "runs": len(sel),
+                            **{f"{k}_{f}": g([r[k] for r in sel]) for k in ("lean_deg", "heading_deg", "path_mm")
+                               for f, g in (("worst", max), ("mean", statistics.mean))}})
+    table("robustness_summary", summary, ("scenario", "box", "runs", "lean_deg_worst", "lean_deg_mean",
+                                          "heading_deg_worst", "heading_deg_mean", "path_mm_worst", "path_mm_mean"))
+
+
+def _nutation_amplitudes(q2, dt, window=0.5, duration=DURATION):
+    """Half peak-to-peak of q2 minus its moving average over one nutation period (51.7 ms), deg,
+    in windows."""
+    P = int(round(0.0517 / dt))
+    hp = q2 - np.convolve(q2, np.ones(P) / P, mode="same")
+    out = []
+    for a in np.arange(0.0, duration, window):
+        i0, i1 = int(round(max(a, 2 * P * dt) / dt)), int(round(min(a + window, duration - 2 * P * dt) / dt))
+        out.append(math.degrees((hp[i0:i1].max() - hp[i0:i1].min()) / 2))
+    return out
 
 
 def nutation():
-    """The gyro robot's nutation (about 19.4 Hz): its half peak-to-peak amplitude of q2 in 0.5 s
-    windows, reference vs engine. The reference keeps 0.073 deg; what the engine does to it is
-    most of its lean error."""
+    """The gyro robot's nutation (about 19.4 Hz): its amplitude (half peak-to-peak of q2 less its
+    moving average over one period) in 0.5 s windows, reference vs engine."""
     sc = scenarios.load("paper_robot")
     runs = [("reference (Kane)", reference("paper_robot", DURATION))]
-    for label, st in (("defaults", {}), ("RK4 0.25 ms", {"dt": 2.5e-4}), ("implicit 1 ms", {"integrator": "implicit"}),
-                      ("MuJoCo's solimp", {"solimp": "0.9,0.95"}), ("pyramidal, MuJoCo's solimp",
-                                                                   {"cone": "pyramidal", "solimp": "0.9,0.95"})):
+    for label, st in (("defaults", {}), ("no preload", {"preload": 0.0}),
+                      ("impratio 1e-3", {"impratio": 1e-3}),
+                      ("hinge, earlier settings", HINGE), ("hinge, 0.8 dt, preload", {"chain": "hinge", "solref": "0.0008,1"}),
+                      ("hinge, 0.8 dt, preload, impratio 1e-4", {"chain": "hinge", "solref": "0.0008,1", "impratio": 1e-4}),
+                      ("implicit 1 ms", {"integrator": "implicit"})):
         runs.append((label, engines.simulate("mujoco", sc, st, duration=DURATION, sample=1e-3)))
     rows = []
     for label, tr in runs:
-        q2 = np.degrees(tr["q2"])
+        amps = _nutation_amplitudes(np.asarray(tr["q2"]), 1e-3)
         row = {"run": label}
-        for a in np.arange(0.0, DURATION, 0.5):
-            w = (tr.t >= a) & (tr.t < a + 0.5)
-            row[f"{a:g}-{a + 0.5:g} s"] = (q2[w].max() - q2[w].min()) / 2 if w.any() else float("nan")
+        for a, v in zip(np.arange(0.0, DURATION, 0.5), amps):
+            row[f"{a:g}-{a + 0.5:g} s"] = v
         rows.append(row)
     table("nutation", rows, tuple(rows[0]))
 
 
+def growth():
+    """Growth rate (1/s) of the nutation amplitude over 1.5 s with the contact closed (preload),
+    against the friction rows' time constant: the creep's lag pumps the nutation in proportion
+    to it; the ball chain's missing term is ~8x smaller. Fit: ln(amplitude) over 0.25 s windows."""
+    sc = scenarios.load("paper_robot")
+    rows = []
+    cases = []
+    for ch, imps in (("hinge", (1.0, 1e-4)), ("ball", (1.0, 1e-3))):
+        for imp in imps:
+            for dt, tcf in ((1e-3, 0.8e-3), (1e-3, 1.6e-3), (5e-4, 4e-4), (2.5e-4, 2e-4)):
+                cases.append((ch, imp, dt, tcf))
+    for ch, imp, dt, tcf in cases:
+        st = {"chain": ch, "impratio": imp, "dt": dt, "solref": f"{0.8 * dt!r},1", "solreffriction": f"{tcf!r},1"}
+        tr = engines.simulate("mujoco", sc, st, duration=1.5, sample=1e-3)
+        amps = _nutation_amplitudes(np.asarray(tr["q2"]), 1e-3, window=0.25, duration=1.5)
+        t = 0.125 + 0.25 * np.arange(len(amps))
+        rate = float(np.polyfit(t, np.log(amps), 1)[0])
+        rows.append({"chain": ch, "impratio": imp, "dt_ms": dt * 1e3, "friction_timeconst_ms": tcf * 1e3,
+                     "amp_first_deg": amps[0], "amp_last_deg": amps[-1], "rate_per_s": rate,
+                     "lost_steps": tr.meta["stats"]["contact_lost_steps"]})
+    table("growth", rows, ("chain", "impratio", "dt_ms", "friction_timeconst_ms", "amp_first_deg", "amp_last_deg",
+                           "rate_per_s", "lost_steps"))
+
+
+def creep():
+    """The steady turn's sideways creep: MuJoCo's friction rows drive J_t qacc to -b v_t and leave
+    out Jdot qdot; its lateral part (hinge chain: Rw q1dot q3dot cos^2 q2, from the wheel hinge's
+    axis turning with the heading; ball chain: Rw q1dot sin q2 (u3 sin q2 - u2 cos q2), from the
+    contact point moving round the rim), over the damping b = 2 / timeconst, predicts the slip.
+    Measured: the mean lateral slip of the wheel's material point at the ideal contact, 0.1-1 s,
+    from the engine's states (steady_turn_robot, the reference's mean rates)."""
+    from mujoco import rollout
+
+    from gyrowheel import kinematics as kin
+    from gyrowheel.engines import mujoco_engine as me
+    from gyrowheel.engines.mujoco_engine import mapping
+
+    sc = scenarios.load("steady_turn_robot")
+    ref = reference("steady_turn_robot", 1.0)
+    q1d = float(np.mean(np.gradient(np.unwrap(ref["q1"]), ref.t)))
+    q2 = float(np.mean(ref["q2"]))
+    u3 = float(np.mean(ref["u3"]))
+    u2 = q1d * math.cos(q2)
+    q3d = u3 - u2 * math.tan(q2)
+    Rw = sc.params.Rw
+    rows = []
+    for ch in ("hinge", "ball"):
+        for tc in (1e-3, 0.8e-3):
+            sim = me.build(sc, chain=ch, solref=f"{tc!r},1")
+            m, d = sim.model, sim.data
+            st, _ = rollout.rollout(m, d, sim.state0[None], sim._controls(1000)[None], nstep=1000)
+            qpos = st[0, 100:, sim.i_qpos:sim.i_qpos + m.nq]
+            qvel = st[0, 100:, sim.i_qvel:sim.i_qvel + m.nv]
+            R_AC, x_C, v_C, w_C = mapping.wheel_motion(qpos, qvel, sim.lay)
+            slip = kin.contact_slip(R_AC, x_C, v_C, w_C, Rw)["slip"]
+            q1, q2s, _ = kin.angles_from_wheel(R_AC)
+            lat = np.cross(np.array([0.0, 0.0, 1.0]), kin.R_AB(q1, q2s)[:, :, 0])
+            v_lat = float(np.mean(np.sum(slip * lat, axis=1)))
+            if ch == "hinge":
+                a = Rw * q1d * q3d * math.cos(q2) ** 2
+            else:
+                a = Rw * q1d * math.sin(q2) * (u3 * math.sin(q2) - u2 * math.cos(q2))
+            rows.append({"chain": ch, "timeconst_ms": tc * 1e3, "missing_lateral_acc_m_s2": abs(a),
+                         "predicted_creep_mm_s": 1e3 * abs(a) * tc / 2, "lateral_slip_mm_s": 1e3 * abs(v_lat),
+                         "slip_speed_mm_s": 1e3 * float(np.mean(np.linalg.norm(slip, axis=1)))})
+    table("creep", rows, ("chain", "timeconst_ms", "missing_lateral_acc_m_s2", "predicted_creep_mm_s",
+                          "lateral_slip_mm_s", "slip_speed_mm_s"))
+
+
 def contact():
-    """The contact as MuJoCo saw it: normal force range (the reference's from its own
-    M (g + d2/dt2 Rw cos q2)), steps without contact, mean slip, at 1 ms and 0.25 ms."""
+    """The contact as MuJoCo saw it: normal force range (the net load: the sensor's force less
+    the preload; the reference's from its own M (g + d2/dt2 Rw cos q2)), steps without contact,
+    mean slip."""
     rows = []
     for name in SCENARIOS:
         sc = scenarios.load(name)
@@ -254,7 +368,7 @@ def contact():
         N = p.M * (p.g + np.gradient(np.gradient(z, ref.t), ref.t))[2:-2]
         rows.append({"scenario": name, "run": "reference", "N_min": float(N.min()), "N_max": float(N.max()),
                      "lost_pct": 0.0, "slip_mm_s": 0.0})
-        for label, st in (("defaults", {}), ("RK4 0.25 ms", {"dt": 2.5e-4})):
+        for label, st in (("defaults", {}), ("no preload", {"preload": 0.0}), ("hinge, earlier settings", HINGE)):
             tr = engines.simulate("mujoco", sc, st, duration=DURATION, sample=1e-3)
             on = tr["contact_found"] > 0
             stt = tr.meta["stats"]
@@ -275,14 +389,15 @@ def motors():
     sc = scenarios.load("paper_robot")
     rows = []
     for label, st in (("held (default)", {}), ("held, no servo (rate 0)", {"rotor_rate": 0.0}),
-                      ("servo kv = 1", {"rotor": "servo", "rotor_kv": 1.0}),
-                      ("servo kv = 5", {"rotor": "servo", "rotor_kv": 5.0}), ("free", {"rotor": "free"})):
+                      ("hinge chain: servo kv = 1", {**HINGE, "rotor": "servo", "rotor_kv": 1.0}),
+                      ("hinge chain: servo kv = 5", {**HINGE, "rotor": "servo", "rotor_kv": 5.0}),
+                      ("free", {"rotor": "free"})):
         sim = me.build(sc, **st)
         m, d = sim.model, sim.data
         n = int(round(DURATION / sim.dt))
         states, _ = rollout.rollout(m, d, sim.state0[None], sim._controls(n)[None], nstep=n)
         lay = sim.lay
-        q8d = states[0, :, sim.i_qvel + lay.spin]
+        q8d = states[0, :, sim.i_qvel + lay.spin_dof]
         q7 = states[0, :, sim.i_qpos + lay.tilt]
         rows.append({"rotor": label, "max_q8dot_error": float(np.abs(q8d - sc.initial.Omega).max()),
                      "max_q7_error": float(np.abs(q7 - sc.initial.q7).max())})
@@ -290,38 +405,57 @@ def motors():
 
 
 def cost():
-    """Where the time goes: one RK4 step and MuJoCo's own timers of one mj_forward."""
+    """Where the time goes: us per RK4 step inside mujoco.rollout (3000 steps of paper_robot, the
+    min of 5 runs, the candidates interleaved over 3 rounds, the median of the rounds' minima),
+    and MuJoCo's own timers of one mj_forward at the defaults."""
     import mujoco
+    from mujoco import rollout
 
     from gyrowheel.engines import mujoco_engine as me
 
-    sim = me.build(scenarios.load("paper_robot"))
+    sc = scenarios.load("paper_robot")
+    cands = [
+        ("defaults (ball, island and warmstart off, tolerance 1e-8)", {}),
+        ("island on", {"island": True}),
+        ("warmstart on", {"warmstart": True}),
+        ("island and warmstart on (MuJoCo's)", {"island": True, "warmstart": True}),
+        ("no preload", {"preload": 0.0}),
+        ("PGS", {"solver": "PGS"}),
+        ("CG", {"solver": "CG"}),
+        ("Newton, 1 iteration", {"iterations": 1}),
+        ("tolerance 1e-10", {"tolerance": 1e-10}),
+        ("hinge chain, earlier settings", HINGE),
+        ("hinge chain, island and warmstart on", {**HINGE, "island": True, "warmstart": True}),
+    ]
+    n = 3000
+    best = {label: [] for label, _ in cands}
+    for _ in range(3):
+        for label, st in cands:
+            sim = me.build(sc, **st)
+            m, d = sim.model, sim.data
+            ctrl = sim._controls(n)[None]
+            t_min = float("inf")
+            with rollout.Rollout(nthread=0) as ro:
+                for _ in range(5):
+                    t0 = time.perf_counter()
+                    ro.rollout(m, d, sim.state0[None], ctrl, nstep=n)
+                    t_min = min(t_min, time.perf_counter() - t0)
+            best[label].append(1e6 * t_min / n)
+    rows = [{"item": label, "us_per_step": statistics.median(v), "us_min": min(v)} for label, v in best.items()]
+    sim = me.build(sc)
     m, d = sim.model, sim.data
     mujoco.mj_setState(m, d, sim.state0, sim.spec)
-    d.ctrl[:] = sim._controls(1)[0]
-    st = sim.state0.copy()
-    n = 2000
-    best_step = best_fwd = float("inf")
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_setState(m, d, st, sim.spec)
-            mujoco.mj_step(m, d)
-        best_step = min(best_step, (time.perf_counter() - t0) / n)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_forward(m, d)
-        best_fwd = min(best_fwd, (time.perf_counter() - t0) / n)
-    mujoco.mj_resetData(m, d)
-    mujoco.mj_setState(m, d, st, sim.spec)
-    for _ in range(n):
-        mujoco.mj_forward(m, d)
-    rows = [{"item": "RK4 step (from Python)", "us": 1e6 * best_step},
-            {"item": "mj_forward (from Python)", "us": 1e6 * best_fwd}]
-    for name in ("mjTIMER_POSITION", "mjTIMER_VELOCITY", "mjTIMER_ACTUATION", "mjTIMER_CONSTRAINT"):
+    ctrl = sim._controls(n)
+    for k in range(n):
+        d.ctrl[:] = ctrl[k]
+        mujoco.mj_step(m, d)
+    for name in ("mjTIMER_FORWARD", "mjTIMER_POSITION", "mjTIMER_POS_KINEMATICS", "mjTIMER_POS_INERTIA",
+                 "mjTIMER_POS_COLLISION", "mjTIMER_POS_MAKE", "mjTIMER_VELOCITY", "mjTIMER_ACTUATION",
+                 "mjTIMER_CONSTRAINT"):
         tm = d.timer[int(getattr(mujoco.mjtTimer, name))]
-        rows.append({"item": f"{name} (inside mj_forward)", "us": 1e6 * tm.duration / max(tm.number, 1)})
-    table("cost", rows, ("item", "us"))
+        v = 1e6 * tm.duration / max(tm.number, 1)
+        rows.append({"item": f"{name} (one mj_forward, 4 per RK4 step)", "us_per_step": v, "us_min": v})
+    table("cost", rows, ("item", "us_per_step", "us_min"))
 
 
 def short():
@@ -331,29 +465,24 @@ def short():
                           "heading_change_deg", "stop"))
 
 
+MAIN = {"accuracy": accuracy, "short": short, "chain": chain, "growth": growth, "creep": creep,
+        "nutation": nutation, "contact": contact, "motors": motors, "cost": cost, "robustness": robustness}
+
+
 def main(argv):
-    wanted = argv or (["accuracy", "short", "nutation", "contact", "motors", "cost", "robustness"]
-                      + list(SECTIONS))
+    import mujoco
+
+    # MuJoCo's warnings (an unstable row, e.g. 0.7 dt) to the console, not to MUJOCO_LOG.TXT
+    mujoco.set_mju_user_warning(lambda msg: print(f"MuJoCo warning: {str(msg).strip()}"))
+    wanted = argv or (list(MAIN) + list(SECTIONS))
     t0 = time.perf_counter()
     for w in wanted:
-        if w == "accuracy":
-            accuracy()
-        elif w == "robustness":
-            robustness()
-        elif w == "short":
-            short()
-        elif w == "nutation":
-            nutation()
-        elif w == "contact":
-            contact()
-        elif w == "motors":
-            motors()
-        elif w == "cost":
-            cost()
+        if w in MAIN:
+            MAIN[w]()
         elif w in SECTIONS:
             SECTIONS[w]()
         else:
-            raise SystemExit(f"unknown section {w!r}; known: accuracy, short, nutation, contact, motors, cost, robustness, {', '.join(SECTIONS)}")
+            raise SystemExit(f"unknown section {w!r}; known: {', '.join(list(MAIN) + list(SECTIONS))}")
     print(f"\n(study took {time.perf_counter() - t0:.0f} s)")
 
 

@@ -2,7 +2,8 @@
 
 Tolerances cite the measurements in docs/engines/mujoco.md (produced by bench/mujoco_study.py;
 "short" = its 1 s table at the default settings) and keep about 2x headroom. No timing
-assertions: the machine is shared.
+assertions: the machine is shared. The model checks run for both chains (ball, the default,
+and hinge, the earlier one); the agreement checks for the default.
 """
 
 from conftest import require_engine
@@ -29,6 +30,9 @@ def mujoco_mod(mj):
     return mujoco
 
 
+CHAINS = ("ball", "hinge")
+
+
 def _model(mj, params=PAPER, **settings):
     from gyrowheel.engines.base import check_settings
     from gyrowheel.engines.mujoco_engine import mjcf
@@ -44,13 +48,20 @@ def test_interface_and_settings(mj):
     assert mj.NAME == "mujoco" and mj.KNOB == "dt" and mj.PACKAGES == ("mujoco",)
     assert "mujoco" in mj.versions()
     sim = mj.build(scenarios.load("paper_robot"))
-    assert sim.settings["dt"] == 1e-3 and sim.settings["integrator"] == "RK4"
+    assert sim.settings["dt"] == 1e-3 and sim.settings["integrator"] == "RK4" and sim.settings["chain"] == "ball"
     with pytest.raises(SettingsError, match="unknown setting 'foo'"):
         mj.build(scenarios.load("paper_robot"), foo=1)
     with pytest.raises(SettingsError, match="solref"):
         mj.build(scenarios.load("paper_robot"), solref="0.002,-1")
     with pytest.raises(SettingsError, match="integrator"):
         mj.build(scenarios.load("paper_robot"), integrator="Verlet")
+    with pytest.raises(SettingsError, match="chain"):
+        mj.build(scenarios.load("paper_robot"), chain="free")
+    with pytest.raises(SettingsError, match="preload"):
+        mj.build(scenarios.load("paper_robot"), preload=-1.0)
+    with pytest.raises(SettingsError, match="rotor = servo needs chain = hinge"):
+        mj.build(scenarios.load("paper_robot"), rotor="servo")
+    mj.build(scenarios.load("paper_robot"), rotor="servo", chain="hinge")
 
 
 def test_friction_models_are_refused_in_one_line(mj):
@@ -60,14 +71,27 @@ def test_friction_models_are_refused_in_one_line(mj):
     assert "friction model 'bearing'" in str(e.value) and "\n" not in str(e.value)
 
 
-def test_model_compiles_from_strings_for_the_scenarios_params(mj, mujoco_mod):
+@pytest.mark.parametrize("chain", CHAINS)
+def test_model_compiles_from_strings_for_the_scenarios_params(mj, mujoco_mod, chain):
+    from gyrowheel.engines.mujoco_engine import mjcf
+
     p = PAPER.replace(Rw=0.2, Mp=3.0)
-    m = _model(mj, p)
-    assert m.nq == 8 and m.nu == 3
-    assert m.body("carrier").mass[0] == 3.0
+    m = _model(mj, p, chain=chain)
+    if chain == "ball":
+        # slides, ball (4 qpos, 3 dofs), carrier hinge, tilt, spin; drive, tilt, spin, preload
+        assert (m.nq, m.nv, m.nu, m.neq) == (10, 9, 4, 1)
+        assert m.body("carrier").mass[0] + m.body("centre").mass[0] == pytest.approx(3.0, rel=1e-15)
+        assert m.body("centre").mass[0] == mjcf.CENTRE_MASS
+    else:
+        assert m.nq == 8 and m.nu == 4  # drive, tilt, spin, preload
+        assert m.body("carrier").mass[0] == 3.0
     assert m.geom("rim").size[0] == 0.2
-    disk = _model(mj, PAPER.replace(Rg=0.0))
-    assert disk.nq == 6 and disk.nu == 1  # no rotor joints, only the drive
+    disk = _model(mj, PAPER.replace(Rg=0.0), chain=chain)
+    # no rotor joints, only the drive and the preload
+    assert (disk.nq, disk.nu) == ((7, 2) if chain == "ball" else (6, 2))
+    assert _model(mj, PAPER.replace(Rg=0.0), chain=chain, preload=0.0).nu == 1
+    # one contact pair, nothing else collides
+    assert m.npair == 1 and all(m.geom_contype == 0) and all(m.geom_conaffinity == 0)
 
 
 def test_committed_files_load_and_match_the_generator(mj, mujoco_mod):
@@ -81,21 +105,34 @@ def test_committed_files_load_and_match_the_generator(mj, mujoco_mod):
     np.testing.assert_array_equal(m_file.body_inertia, m_str.body_inertia)
     assert m_file.opt.timestep == m_str.opt.timestep
     # the keyframe is the paper's initial state, rolling without slip
+    from gyrowheel.engines.mujoco_engine import mapping
+
+    lay = mapping.layout(True)
     d = mujoco_mod.MjData(m_file)
     mujoco_mod.mj_resetDataKeyframe(m_file, d, 0)
-    assert d.qpos[4] == pytest.approx(math.radians(20.0)) and d.qvel[5] == 15.0 and d.qvel[7] == 1500.0
+    q, u = mapping.from_engine(d.qpos, d.qvel, PAPER.Rw, lay)
+    assert q[0, 1] == pytest.approx(math.radians(20.0), abs=1e-15) and u[0, 2] == pytest.approx(15.0, abs=1e-13)
+    assert d.qvel[lay.spin_dof] == 1500.0
 
 
 # ---------------------------------------------------------------------- mass properties
 
 
-def test_mass_properties(mj, mujoco_mod):
+@pytest.mark.parametrize("chain", CHAINS)
+def test_mass_properties(mj, mujoco_mod, chain):
+    from gyrowheel.engines.mujoco_engine import mapping, mjcf
+
     p = PAPER
     ci = mj.SETTINGS["carrier_inertia"].default
     for params, rotor_inertia in ((p, (p.I_G, p.I_G, 2 * p.I_G)), (p.replace(Rg=0.0), (0.0, 0.0, 0.0))):
-        m = _model(mj, params)
+        m = _model(mj, params, chain=chain)
         d = mujoco_mod.MjData(m)
-        assert m.body("carrier").mass[0] == params.Mp
+        if chain == "ball":
+            # the driving unit's point mass Mp at C*: CENTRE_MASS of it on the translating centre
+            assert m.body("centre").mass[0] == mjcf.CENTRE_MASS
+            assert m.body("carrier").mass[0] == params.Mp - mjcf.CENTRE_MASS
+        else:
+            assert m.body("carrier").mass[0] == params.Mp
         assert m.body("wheel").mass[0] == params.Mw
         assert m.body("rotor").mass[0] == params.Mg
         np.testing.assert_allclose(m.body("wheel").inertia, [params.I_C, params.I_C, 2 * params.I_C], rtol=1e-15)
@@ -103,11 +140,15 @@ def test_mass_properties(mj, mujoco_mod):
         np.testing.assert_allclose(m.body("carrier").inertia, [ci, ci, ci], rtol=1e-15)
         assert mujoco_mod.mj_getTotalmass(m) == pytest.approx(params.M, rel=1e-15)
         # centre of mass at C*, at an arbitrary configuration
-        d.qpos[:] = np.r_[[0.3, -0.2, 0.15, 0.7, 0.35, 1.1], [0.4, 2.0][: m.nq - 6]]
+        lay = mapping.layout(params.I_G > 0, chain)
+        qpos, _ = mapping.to_engine(np.array([0.7, 0.35, 1.1, 0.0, 0.0, 0.4]), np.zeros(3), 0.0, 0.0, params.Rw,
+                                    lay, q8=2.0)
+        qpos[:3] = [0.3, -0.2, 0.15]
+        d.qpos[:] = qpos
         mujoco_mod.mj_forward(m, d)
         np.testing.assert_allclose(d.subtree_com[m.body("carrier").id], [0.3, -0.2, 0.15], atol=1e-15)
         # every body's mass centre is C* (PHYSICS.md: all mass centres coincide)
-        for b in ("carrier", "wheel", "rotor"):
+        for b in ("carrier", "wheel", "rotor") + (("centre",) if chain == "ball" else ()):
             np.testing.assert_allclose(d.xipos[m.body(b).id], [0.3, -0.2, 0.15], atol=1e-15)
 
 
@@ -141,7 +182,8 @@ def _expected_mass_matrix(params, qpos, carrier_inertia, armature):
 
 @pytest.mark.parametrize("params", [PAPER, PAPER.replace(Rg=0.0)], ids=["robot", "disk"])
 def test_mass_matrix_and_bias_forces_against_the_parameters(mj, mujoco_mod, params):
-    m = _model(mj, params)
+    """Hinge chain: M(q) and the Lagrangian's bias terms in its joint coordinates."""
+    m = _model(mj, params, chain="hinge")
     d = mujoco_mod.MjData(m)
     ci = mj.SETTINGS["carrier_inertia"].default
     rng = np.random.default_rng(7)
@@ -163,6 +205,89 @@ def test_mass_matrix_and_bias_forces_against_the_parameters(mj, mujoco_mod, para
     np.testing.assert_allclose(d.qfrc_bias, c, rtol=0, atol=1e-8)
 
 
+def _ball_bodies(params, qpos, ci):
+    """Ball chain from the parameters alone (independent of MuJoCo): for each body its world
+    inertia and the Jacobian of its angular velocity over the dofs [xdot, ydot, zdot, w (wheel
+    frame), q3dot, q7dot, q8dot]. Wheel R_AC = R_B0 R(quat); carrier R_AC R_z(-q3) (hinge
+    about -c3); gimbal R_x(-q7), rotor R_z(q8) (kinematics' conventions)."""
+    from gyrowheel.engines.mujoco_engine import mapping
+
+    rotor = len(qpos) == 10
+    nv = 9 if rotor else 6
+    RW = mapping.R_B0 @ mapping.quat_to_mat(qpos[3:7])
+    out = []
+    J = np.zeros((3, nv))
+    J[:, 3:6] = RW
+    out.append((RW @ np.diag([params.I_C, params.I_C, 2 * params.I_C]) @ RW.T, J.copy()))
+    if not rotor:
+        # Mp and Mg point masses welded to the wheel; the carrier's tiny inertia turns with it
+        out.append((ci * np.eye(3), J.copy()))
+        return out
+    RB = RW @ kin.R_z(-qpos[7])
+    J[:, 6] = -RB[:, 2]
+    out.append((ci * np.eye(3), J.copy()))
+    RF = RB @ kin.R_x(-qpos[8])
+    RG = RF @ kin.R_z(qpos[9])
+    J[:, 7] = -RB[:, 0]
+    J[:, 8] = RF[:, 2]
+    out.append((RG @ np.diag([params.I_G, params.I_G, 2 * params.I_G]) @ RG.T, J.copy()))
+    return out
+
+
+def _ball_advance(qpos, qvel, h):
+    """The configuration h seconds along the velocity qvel (the quaternion turned by the
+    wheel-frame angular velocity, the rest linear)."""
+    q = qpos.copy()
+    q[:3] += h * qvel[:3]
+    w = qvel[3:6]
+    a = np.linalg.norm(w) * h
+    e = np.r_[np.cos(a / 2), np.sin(a / 2) * w / np.linalg.norm(w)]
+    qw, qx, qy, qz = q[3:7]
+    ew, ex, ey, ez = e
+    q[3:7] = [qw * ew - qx * ex - qy * ey - qz * ez, qw * ex + qx * ew + qy * ez - qz * ey,
+              qw * ey - qx * ez + qy * ew + qz * ex, qw * ez + qx * ey - qy * ex + qz * ew]
+    q[7:] += h * qvel[6:]
+    return q
+
+
+@pytest.mark.parametrize("params", [PAPER, PAPER.replace(Rg=0.0)], ids=["robot", "disk"])
+def test_ball_chain_mass_matrix_and_bias_forces_against_the_parameters(mj, mujoco_mod, params):
+    """Ball chain: M = M_total Jv'Jv + sum J_w' I J_w + armature from the parameters, and the bias
+    (Newton-Euler: J_w' (I Jdot_w v + w x I w) plus gravity, Jdot_w v by central differences along
+    the motion), both independent of MuJoCo."""
+    from gyrowheel.engines.mujoco_engine import mapping
+
+    m = _model(mj, params)
+    d = mujoco_mod.MjData(m)
+    ci = mj.SETTINGS["carrier_inertia"].default
+    rng = np.random.default_rng(7)
+    lay = mapping.layout(params.I_G > 0)
+    qpos, _ = mapping.to_engine(np.array([0.7, 0.35, 1.1, 0.0, 0.0, 0.4]), np.zeros(3), 0.0, 0.0, params.Rw,
+                                lay, q8=2.0)
+    qpos[:3] = [0.3, -0.2, 0.15]
+    qvel = rng.normal(size=m.nv)
+    d.qpos[:], d.qvel[:] = qpos, qvel
+    mujoco_mod.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco_mod.mj_fullM(m, d, M)
+    bodies = _ball_bodies(params, qpos, ci)
+    Me = np.zeros((m.nv, m.nv))
+    Me[:3, :3] = params.M * np.eye(3)
+    for I, J in bodies:
+        Me += J.T @ I @ J
+    Me += np.diag(m.dof_armature)
+    np.testing.assert_allclose(M, Me, rtol=0, atol=1e-14 * np.abs(Me).max())
+    h = 1e-6
+    plus = _ball_bodies(params, _ball_advance(qpos, qvel, h), ci)
+    minus = _ball_bodies(params, _ball_advance(qpos, qvel, -h), ci)
+    c = np.zeros(m.nv)
+    c[2] = params.M * params.g
+    for (I, J), (_, Jp), (_, Jm) in zip(bodies, plus, minus):
+        w = J @ qvel
+        c += J.T @ (I @ ((Jp - Jm) / (2 * h) @ qvel) + np.cross(w, I @ w))
+    np.testing.assert_allclose(d.qfrc_bias, c, rtol=0, atol=1e-7 * (1 + np.abs(c).max()))
+
+
 def test_rim_touches_where_the_analytic_model_does(mj, mujoco_mod):
     """MuJoCo's plane-ellipsoid contact is the rim's lowest point: its depth matches the
     ellipsoid's analytic height to 1e-12 m, it lies w^2 sin(q2) / h ~ w^2 tan(q2) / Rw off the
@@ -173,11 +298,14 @@ def test_rim_touches_where_the_analytic_model_does(mj, mujoco_mod):
     m = _model(mj)
     d = mujoco_mod.MjData(m)
     w = mj.SETTINGS["rim_halfwidth"].default
+    lay = mapping.layout(True)
     for q2 in np.radians([5.0, 20.0, -25.0, 40.0]):
         for q3 in (0.0, 1.3, 4.0):
-            d.qpos[:] = [0.2, -0.1, 0.0, 0.4, q2, q3, 0.0, 0.0]
             h = mapping.rim_height(q2, PAPER.Rw, "ellipsoid", w)
-            d.qpos[2] = h - 1e-6  # 1 um into the floor
+            qpos, _ = mapping.to_engine(np.array([0.4, q2, q3, 0.0, 0.0, 0.0]), np.zeros(3), 0.0, 0.0, PAPER.Rw,
+                                        lay, height=h - 1e-6)  # 1 um into the floor
+            qpos[:2] = [0.2, -0.1]
+            d.qpos[:] = qpos
             mujoco_mod.mj_forward(m, d)
             assert d.ncon == 1
             c = d.contact[0]
@@ -203,45 +331,57 @@ def _states():
     return q, u
 
 
+@pytest.mark.parametrize("chain", CHAINS)
 @pytest.mark.parametrize("rotor", [True, False], ids=["robot", "disk"])
-def test_mapping_round_trip(mj, rotor):
+def test_mapping_round_trip(mj, rotor, chain):
+    """Six random asymmetric states there and back. Ball chain: q1 (and the bare disk's q3, which
+    only the wheel's pose holds) come back within pi of ``like``, the rest as they were."""
     from gyrowheel.engines.mujoco_engine import mapping
 
-    lay = mapping.layout(rotor)
+    lay = mapping.layout(rotor, chain)
     q, u = _states()
     if not rotor:
         q[:, 5] = 0.0
     for i in range(len(q)):
         qpos, qvel = mapping.to_engine(q[i], u[i], 0.3, 1500.0, PAPER.Rw, lay)
-        q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay, q7=None if rotor else q[i:i + 1, 5])
+        assert qpos.shape == (lay.nq,) and qvel.shape == (lay.nv,)
+        q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay, q7=None if rotor else q[i:i + 1, 5],
+                                             like=(q[i, 0], q[i, 2]))
         np.testing.assert_allclose(q_back[0], q[i], rtol=0, atol=1e-12)
         np.testing.assert_allclose(u_back[0], u[i], rtol=0, atol=1e-12)
-    # and all at once
+    # and all at once (the ball disk's q3 and the ball chain's q1 are unwrapped along the states,
+    # so they come back modulo 2 pi)
     qpos, qvel = mapping.to_engine(q, u, 0.3, 1500.0, PAPER.Rw, lay)
     q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay, q7=None if rotor else q[:, 5])
-    np.testing.assert_allclose(q_back, q, rtol=0, atol=1e-12)
+    dq = q_back - q
+    if chain == "ball":
+        dq[:, [0, 2]] = np.angle(np.exp(1j * dq[:, [0, 2]]))
+    np.testing.assert_allclose(dq, 0.0, rtol=0, atol=1e-12)
     np.testing.assert_allclose(u_back, u, rtol=0, atol=1e-12)
 
 
-def test_mapping_round_trip_of_reference_states(mj, reference):
+@pytest.mark.parametrize("chain", CHAINS)
+def test_mapping_round_trip_of_reference_states(mj, reference, chain):
     from gyrowheel.engines.mujoco_engine import mapping
 
     ref = reference("paper_robot", 1.0)
-    lay = mapping.layout(True)
+    lay = mapping.layout(True, chain)
     idx = [0, 137, 501, 999]
     qpos, qvel = mapping.to_engine(ref.q[idx], ref.u[idx], 0.0, 1500.0, PAPER.Rw, lay)
-    q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay)
+    q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay, like=(ref.q[0, 0], ref.q[0, 2]))
     np.testing.assert_allclose(q_back, ref.q[idx], rtol=0, atol=1e-12)
     np.testing.assert_allclose(u_back, ref.u[idx], rtol=0, atol=1e-12)
 
 
-def test_chain_is_the_papers_geometry(mj, mujoco_mod):
-    """MuJoCo's own body poses and velocities equal gyrowheel.kinematics at mapped states."""
+@pytest.mark.parametrize("chain", CHAINS)
+def test_chain_is_the_papers_geometry(mj, mujoco_mod, chain):
+    """MuJoCo's own body poses and velocities equal gyrowheel.kinematics at mapped states (ball
+    chain: also the pitch constraint is satisfied, b1 horizontal, and the centre never turns)."""
     from gyrowheel.engines.mujoco_engine import mapping
 
-    m = _model(mj)
+    m = _model(mj, chain=chain)
     d = mujoco_mod.MjData(m)
-    lay = mapping.layout(True)
+    lay = mapping.layout(True, chain)
     q, u = _states()
     v6 = np.zeros(6)
     for i in range(len(q)):
@@ -259,6 +399,9 @@ def test_chain_is_the_papers_geometry(mj, mujoco_mod):
             mujoco_mod.mj_objectVelocity(m, d, mujoco_mod.mjtObj.mjOBJ_BODY, m.body(body).id, v6, 0)
             np.testing.assert_allclose(v6[:3], bv[w], atol=1e-11 * (1 + np.abs(bv[w]).max()))
             np.testing.assert_allclose(v6[3:], bv["v_C"], atol=1e-12)
+        if chain == "ball":
+            np.testing.assert_allclose(d.body("centre").xmat.reshape(3, 3), np.eye(3), atol=0)
+            assert abs(d.efc_pos[0]) < 1e-15 and d.ten_length[0] == pytest.approx(d.ten_length[1], abs=1e-15)
 
 
 def test_no_slip_at_t0(mj, mujoco_mod):
@@ -286,14 +429,16 @@ def test_no_slip_at_t0(mj, mujoco_mod):
 # ------------------------------------------------------------- agreement with the reference
 
 # Maximum errors over 1 s at the default settings; measured values are the "short" table of
-# docs/engines/mujoco.md (bench/mujoco_study.py short), asserted with ~2x headroom because the
-# soft contact makes the gyro robot's nutation sensitive to small changes (see "Robustness").
+# docs/engines/mujoco.md (bench/mujoco_study.py short), asserted with ~2x headroom (the errors
+# are smooth in the settings now, see "Robustness"; every bound is tighter than with the earlier
+# hinge chain, whose measurements were 0.056/0.216/0.44, 0.197/0.379/2.0, 0.0052/0.024/0.41 and
+# 0.023/0.077/0.77 with bounds 0.12/0.45/1.0, 0.40/0.80/4.0, 0.015/0.06/1.0, 0.05/0.16/1.6).
 SHORT = {
     # scenario: (lean deg, heading deg, path mm, min |heading change| deg)
-    "paper_robot": (0.12, 0.45, 1.0, 20.0),         # measured 0.056, 0.216, 0.44; turns -33.8 deg
-    "paper_disk": (0.40, 0.80, 4.0, 50.0),          # measured 0.197, 0.379, 2.00; turns -81.2 deg
-    "steady_turn_robot": (0.015, 0.06, 1.0, 20.0),  # measured 0.0052, 0.024, 0.41; turns -33.9 deg
-    "steady_turn_disk": (0.05, 0.16, 1.6, 50.0),    # measured 0.023, 0.077, 0.77; turns -74.4 deg
+    "paper_robot": (0.025, 0.09, 0.2, 20.0),          # measured 0.0108, 0.0416, 0.094; turns -33.8 deg
+    "paper_disk": (0.06, 0.12, 0.6, 50.0),            # measured 0.0288, 0.0560, 0.282; turns -81.2 deg
+    "steady_turn_robot": (0.001, 0.004, 0.15, 20.0),  # measured 0.00026, 0.0014, 0.074; turns -33.9 deg
+    "steady_turn_disk": (0.005, 0.015, 0.2, 50.0),    # measured 0.0023, 0.0067, 0.085; turns -74.4 deg
 }
 
 
@@ -311,16 +456,21 @@ def test_short_horizon_agreement(mj, reference, name):
     assert lean < lean_tol and head < head_tol and path < path_tol, (lean, head, path)
     # something happened: the robot really turned (and so did the engine)
     assert abs(np.degrees(tr["q1"][-1] - tr["q1"][0])) > turn_min
-    # the wheel rolled: the slip stayed small (measured <= 0.05 m/s, mostly at contact losses)
-    assert np.median(tr["slip"]) < 5e-3
+    # the wheel rolled: the slip stayed small (measured median 0.08 to 0.19 mm/s, max 0.43 mm/s;
+    # the hinge chain's bound was a median of 5 mm/s, its contact losses reaching 0.05 m/s)
+    assert np.median(tr["slip"]) < 5e-4 and tr["slip"].max() < 1e-3
+    # the contact never opened (the preload keeps it closed) and carried the reference's load
+    # (measured min/max 68.9/88.7, 70.0/89.2, 75.0/79.1, 70.3/79.3 N; the reference's 70 to 90 N)
+    assert tr.meta["stats"]["contact_lost_steps"] == 0
+    assert 60.0 < tr["normal_force"].min() and tr["normal_force"].max() < 100.0
 
 
 def test_energy_balance(mj):
-    """Held rotor: the Jacobi integral is the invariant (drift 1.6e-3 J in 1 s, docs "short"),
+    """Held rotor: the Jacobi integral is the invariant (drift -4.8e-4 J in 1 s, docs "short"),
     MuJoCo's T + V (less the armature) starts at the analytic energy. Free rotor: MuJoCo's own
-    T + V is conserved (measured -2.8e-3 J in 1 s), and so is the harness's analytic T + V, which
-    then takes the rotor's rate from the q8dot column (measured 2.6e-3 J); evaluated with the
-    constant Omega instead it would drift by -0.97 J, so the check can tell the two apart."""
+    T + V is conserved (measured -5.7e-4 J in 1 s), and so is the harness's analytic T + V, which
+    then takes the rotor's rate from the q8dot column (measured -2.4e-5 J); evaluated with the
+    constant Omega instead it would drift by about -1 J, so the check can tell the two apart."""
     sc = scenarios.load("paper_robot")
     held = engines.simulate("mujoco", sc, {}, duration=1.0)
     assert abs(held["jacobi"][-1] - held["jacobi"][0]) < 0.01
@@ -334,8 +484,9 @@ def test_energy_balance(mj):
 
 
 def test_time_varying_inputs(mj):
-    """The tilt follows q7(t) (servo + feed-forward on a stiff armature; measured 1.0e-6 rad) and
-    T2 drives the wheel (the change of u3 matches the reference to 1 %)."""
+    """The tilt follows q7(t) (servo + feed-forward on a stiff armature; measured 1.2e-6 rad) and
+    T2 drives the wheel (the change of u3 matches the reference to 1 %; measured 1.4838 vs 1.4839
+    rad/s)."""
     sc = scenarios.from_dict({
         "name": "tilt_drive", "duration": 1.0, "initial": {"q2_deg": 20.0, "u3": 15.0, "Omega": 1500.0},
         "inputs": {"T1eq": {"type": "sine", "amplitude": 0.3, "frequency": 1.0},
@@ -359,7 +510,9 @@ def test_fall_stop_and_off_grid_samples(mj, reference):
     assert abs(math.degrees(tr["q2"][-1])) >= 22.0
     off = engines.simulate("mujoco", scenarios.load("paper_robot"), {"dt": 7e-4}, duration=0.1, sample=1e-3)
     assert off.t[-1] == pytest.approx(0.1) and len(off.t) == 101
-    assert off["q2"][0] == scenarios.load("paper_robot").initial.q2
+    # the first sample is the initial state; q2 is read back through the wheel's quaternion now, so
+    # to roundoff (measured 1 ulp) instead of exactly as with the hinge chain's lean joint
+    assert off["q2"][0] == pytest.approx(scenarios.load("paper_robot").initial.q2, abs=1e-15)
     ref = reference("paper_robot", 1.0)
     assert np.degrees(np.abs(off["q2"] - ref["q2"][:101]).max()) < 0.05
 
@@ -378,3 +531,64 @@ def test_cli_simulate(mj, tmp_path):
     assert tr.meta["settings"]["cone"] == "elliptic" and tr.meta["stats"]["engine_s"] > 0
     assert main(["simulate", "--engine", "mujoco", "--scenario", "paper_robot", "--out", str(out),
                  "--set", "nope=1", "--quiet"]) == 2
+
+
+def test_pitch_constraint_and_closed_contact(mj, mujoco_mod):
+    """Ball chain: over 1 s of paper_robot the carrier's b1 stays horizontal (the tendon equality;
+    the carrier's pitch about b3, hinge reading minus the wheel-pose q3, measured <= 1.1e-6 rad,
+    1.5e-6 after 3 s), and with the preload the contact is found at every step. Without the
+    preload it opens at some steps (measured 1.3 % over 3 s)."""
+    from mujoco import rollout
+
+    sim = mj.build(scenarios.load("paper_robot"))
+    m, d, lay = sim.model, sim.data, sim.lay
+    n = 1000
+    st, sd = rollout.rollout(m, d, sim.state0[None], sim._controls(n)[None], nstep=n)
+    qpos = st[0, :, sim.i_qpos:sim.i_qpos + m.nq]
+    qvel = st[0, :, sim.i_qvel:sim.i_qvel + m.nv]
+    pitch = []
+    for k in range(0, n, 50):
+        d.qpos[:] = qpos[k]
+        mujoco_mod.mj_kinematics(m, d)
+        pitch.append(d.body("carrier").xmat.reshape(3, 3)[2, 0])
+    assert np.abs(pitch).max() < 1e-5
+    from gyrowheel.engines.mujoco_engine import mapping
+
+    q, _ = mapping.from_engine(qpos, qvel, PAPER.Rw, lay)
+    R_AC = mapping.wheel_motion(qpos, qvel, lay)[0]
+    q3_pose = kin.angles_from_wheel(R_AC)[2]
+    assert np.abs(np.angle(np.exp(1j * (qpos[:, lay.wheel] - q3_pose)))).max() < 1e-5
+    assert np.allclose(q[:, 2], qpos[:, lay.wheel], atol=1e-5)
+    assert (sd[0, :, 0] > 0).all()
+    open_ = engines.simulate("mujoco", scenarios.load("paper_robot"), {"preload": 0.0}, duration=3.0)
+    assert open_.meta["stats"]["contact_lost_steps"] > 0
+
+
+def test_hinge_chain_still_runs(mj, reference):
+    """chain = hinge (the earlier model) runs and stays within its own 1 s bounds (measured with
+    its former settings solref 0.8 dt, no preload: 0.056 deg, 0.216 deg, 0.44 mm)."""
+    sc = scenarios.load("paper_robot")
+    tr = engines.simulate("mujoco", sc, {"chain": "hinge", "solref": "0.0008,1", "preload": 0.0}, duration=1.0)
+    ref = reference("paper_robot", 1.0)
+    assert tr.stop.reason == "end"
+    assert np.degrees(np.abs(tr["q2"] - ref["q2"]).max()) < 0.12
+
+
+def test_preload_acts_along_the_contact_normal_at_the_contact(mj, mujoco_mod):
+    """The preload's generalized force is -preload times the contact's normal Jacobian row (so
+    the contact's extra normal force cancels it exactly), and the contact sensor's force less
+    the preload is the normal_force column."""
+    sim = mj.build(scenarios.load("paper_robot"))
+    m, d = sim.model, sim.data
+    mujoco_mod.mj_setState(m, d, sim.state0, sim.spec)
+    mujoco_mod.mj_forward(m, d)
+    F = sim.opts["preload"]
+    assert d.ncon == 1 and F == 3e4
+    i = int(np.flatnonzero(d.efc_type == mujoco_mod.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC)[0])
+    J = d.efc_J.reshape(d.nefc, m.nv)[i]
+    a = m.actuator("preload").id
+    moment = np.zeros((m.nu, m.nv))
+    mujoco_mod.mju_sparse2dense(moment, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind)
+    np.testing.assert_allclose(moment[a] * d.actuator_force[a], -F * J, rtol=0, atol=1e-9 * F)
+    tr = engines.simulate("mujoco", scenarios.load("paper_robot"), {}, duration=0.01)
+    assert tr["normal_force"][0] == pytest.approx(d.sensor("rim_contact").data[1] - F, abs=1e-9)

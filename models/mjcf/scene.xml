@@ -2,12 +2,15 @@
 <!-- Scene of the one-wheel robot: floor z = 0, gravity -g a_z, the engine's default options. -->
 <mujoco model="gyrowheel scene">
   <include file="gyrowheel.xml"/>
-  <option timestep="0.001" integrator="RK4" cone="elliptic" impratio="1.0" noslip_iterations="0" solver="Newton" tolerance="1e-10" iterations="100" gravity="0.0 0.0 -9.81">
-    <flag energy="enable" refsafe="disable"/>
+  <option timestep="0.001" integrator="RK4" cone="elliptic" impratio="1.0" noslip_iterations="0" solver="Newton" tolerance="1e-08" iterations="100" gravity="0.0 0.0 -9.81">
+    <flag energy="enable" refsafe="disable" warmstart="disable" island="disable"/>
   </option>
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
-    <!-- the same contact parameters as the rim: MuJoCo averages solref/solimp of the two geoms -->
-    <geom name="floor" type="plane" size="0 0 0.05" condim="3" friction="5.0 0.0 0.0" solref="0.0008 1.0" solimp="0.9999 0.9999 0.001 0.5 2.0" rgba="0.8 0.8 0.8 1"/>
+    <geom name="floor" type="plane" size="0 0 0.05" contype="0" conaffinity="0" rgba="0.8 0.8 0.8 1"/>
   </worldbody>
+  <!-- the only contact: rim on floor, with its own parameters (no averaging of two geoms') -->
+  <contact>
+    <pair name="rim_floor" geom1="rim" geom2="floor" condim="3" friction="5.0 5.0 0.0 0.0 0.0" solref="0.001 1.0" solreffriction="0.001 1.0" solimp="0.9999 0.9999 0.001 0.5 2.0"/>
+  </contact>
 </mujoco>

@@ -22,52 +22,79 @@ PACKAGES = ("mujoco",)
 KNOB = "dt"
 
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler", "discrete")
-# solref "auto": the contact time constant as a multiple of dt. With RK4 the errors fall with
-# the time constant down to 0.8 dt; at 0.7 dt the path error jumps to 16 mm and at 0.6 dt the
-# wheel bounces (study: solref, robustness). The single-step integrators integrate the
-# constraint forces explicitly and need MuJoCo's own floor, 2 dt (implicit fails below 1.5 dt).
-AUTO_TIMECONST = {"RK4": 0.8}
+# solref "auto": the contact time constant as a multiple of dt. With RK4 the friction rows'
+# damping b = 2 / timeconst must stay inside RK4's stability interval (b dt < 2.785, timeconst >
+# 0.72 dt); the errors grow in proportion to the time constant (creep), so 1 dt keeps a 28 %
+# margin to the instability at the smallest errors that margin allows (study: solref,
+# robustness). The single-step integrators integrate the constraint forces explicitly and need
+# MuJoCo's own floor, 2 dt (implicit fails below 1.5 dt).
+AUTO_TIMECONST = {"RK4": 1.0}
 AUTO_TIMECONST_OTHER = 2.0
 
 SETTINGS = {
-    "dt": Setting(1e-3, "time step, s. 1 ms with RK4: the most accurate step within 30 ms of wall time "
-                  "per simulated second; 0.25 ms meets every accuracy goal at ~80 ms/s (study: timestep)",
+    "chain": Setting("ball", "ball | hinge. ball: the wheel turns on a ball joint under a translating centre, "
+                     "the carrier (frame B) on a hinge about the axle, its pitch held by a tendon equality; "
+                     "MuJoCo's contact rows leave out Jdot*qdot; with the wheel's angular velocity as a "
+                     "coordinate that term is 7x smaller than in the hinge chain (heading, lean and wheel "
+                     "hinges: the Coriolis term Rw q1dot q3dot cos^2 q2), the sideways creep 9x and the "
+                     "nutation's growth 11x smaller: 0.038 vs 0.062 deg lean, 0.38 vs 1.3 mm path on "
+                     "paper_robot, 0.10 vs 0.71 deg on paper_disk (study: chain, creep, growth)", str,
+                     choices=("ball", "hinge")),
+    "dt": Setting(1e-3, "time step, s. 1 ms with RK4: within 30 ms of wall time per simulated second and "
+                  "every accuracy goal on paper_robot; the errors fall in proportion to dt (study: timestep)",
                   float, positive=True),
-    "integrator": Setting("RK4", "RK4 | implicitfast | implicit | Euler | discrete. RK4: at 1 ms Euler, "
-                          "implicitfast and discrete integrate the gyroscopic coupling explicitly and the "
-                          "robot falls; implicit damps the 19 Hz nutation to a tenth (study: integrator, "
-                          "nutation)", str, choices=INTEGRATORS),
-    "cone": Setting("elliptic", "elliptic | pyramidal friction cone. elliptic: pyramidal gives 0.57 deg of "
-                    "lean error with this solimp, and with MuJoCo's solimp damps the nutation out and "
-                    "creeps 6 mm (study: cone)", str, choices=("elliptic", "pyramidal")),
-    "impratio": Setting(1.0, "frictional-to-normal impedance ratio (elliptic cone). 1 (MuJoCo's): with solimp "
-                        "0.9999 friction is already as hard as MuJoCo allows, 100 changes nothing (study: "
-                        "impratio)", float, positive=True),
-    "noslip_iterations": Setting(0, "noslip post-processing iterations. 0: 3 iterations move the errors "
-                                 "within the default's own scatter (study: noslip, robustness)", int),
+    "integrator": Setting("RK4", "RK4 | implicitfast | implicit | Euler | discrete. RK4: Euler, implicitfast "
+                          "and discrete integrate the gyroscopic coupling explicitly (1 deg of lean error at 1 "
+                          "ms, 0.43 deg with Euler at 0.25 ms); implicit damps the 19 Hz nutation out (0.76 deg; "
+                          "study: integrator, nutation)", str, choices=INTEGRATORS),
+    "cone": Setting("elliptic", "elliptic | pyramidal friction cone. elliptic: pyramidal creeps 10x more "
+                    "(1.6 mm path, 0.054 deg lean) and with MuJoCo's solimp the robot slides away (study: "
+                    "cone)", str, choices=("elliptic", "pyramidal")),
+    "impratio": Setting(1.0, "frictional-to-normal impedance ratio (elliptic cone). 1 (MuJoCo's): friction as "
+                        "hard as the normal direction, no tuning (100 changes nothing). 1e-3 softens friction "
+                        "until its compliance cancels the nutation's residual growth on the robots (0.010 deg "
+                        "lean on paper_robot, path 0.60 mm) but makes the disks creep twice as much (study: "
+                        "impratio, growth)", float, positive=True),
+    "noslip_iterations": Setting(0, "noslip post-processing iterations. 0: 3 iterations change nothing (the "
+                                 "creep is the friction rows' reference, which noslip keeps) and cost 10 % "
+                                 "(study: noslip)", int),
     "solver": Setting("Newton", "constraint solver: Newton | CG | PGS", str, choices=("Newton", "CG", "PGS")),
-    "tolerance": Setting(1e-10, "solver tolerance (Newton: 0 to 1 iterations a step at 1e-10)", float,
-                         positive=True),
+    "warmstart": Setting(False, "MuJoCo's solver warm start. Off: Newton converges in one iteration from "
+                         "the unconstrained acceleration anyway, the results agree to the last digit shown and "
+                         "a step costs 2.0 us less (study: cost)", bool),
+    "island": Setting(False, "MuJoCo's island discovery. Off: there is one island (one body tree, one "
+                      "contact); the results agree and a step costs 1.5 us less (study: cost)", bool),
+    "tolerance": Setting(1e-8, "solver tolerance. 1e-8: Newton converges in one iteration either way; "
+                         "against 1e-10 the lean differs by 4e-8 deg and a step costs 2.0 us less (study: "
+                         "cost)", float, positive=True),
     "iterations": Setting(100, "solver iteration cap", int, positive=True),
     "solref": Setting("auto", "contact solref 'timeconst,dampratio' (one number: dampratio 1; negative: "
-                      "MuJoCo's direct -stiffness,-damping), the same on the rim and the floor (MuJoCo "
-                      "averages the two geoms'). auto = 0.8 dt, 1 with RK4 (needs refsafe off), 2 dt, 1 "
-                      "otherwise (study: solref)", str),
-    "solimp": Setting("0.9999,0.9999,0.001,0.5,2", "contact solimp d0,dwidth,width,midpoint,power. d = "
-                      "0.9999 (MuJoCo's maximum): a softer contact lets (1 - d) of the unconstrained "
-                      "acceleration through, which the gyroscopic robot turns into nutation (study: solimp)",
-                      str),
-    "floor_solref": Setting("same", "the floor's solref: same (as the rim) or numbers; MuJoCo averages the "
-                            "two geoms' solref, so a default floor (0.02, 1) halves the contact's stiffness "
-                            "(study: solref mixing)", str),
-    "floor_solimp": Setting("same", "the floor's solimp: same (as the rim) or numbers (averaged likewise)", str),
+                      "MuJoCo's direct -stiffness,-damping) of the rim-floor pair. auto = 1 dt, 1 with RK4 "
+                      "(needs refsafe off), 2 dt, 1 otherwise (study: solref)", str),
+    "solreffriction": Setting("same", "the pair's solref of the friction directions: same (as solref) or "
+                              "numbers. Friction has no stiffness; its damping 2 / timeconst drives the slip "
+                              "to zero and the wheel creeps by (missing acceleration) / damping (study: solref)",
+                              str),
+    "pitch_solref": Setting("same", "ball chain: solref of the carrier's pitch constraint (tendon equality): "
+                            "same (as solref) or numbers", str),
+    "preload": Setting(3e4, "N pressing the rim into the floor along the contact normal at the contact point "
+                       "(a body-transmission actuator, like adhesion; the contact carries it back, so the net "
+                       "force is zero). 0 = off. MuJoCo's normal row leaves out the rim's centripetal term, "
+                       "which lifts the rim off the floor every few steps; the preload times the impedance's "
+                       "(1 - d) leak pushes back (ball chain: no step without contact from 3e4 N on; study: "
+                       "preload)", float),
+    "solimp": Setting("0.9999,0.9999,0.001,0.5,2", "contact (and pitch constraint) solimp d0,dwidth,width,"
+                      "midpoint,power. d = 0.9999 (MuJoCo's maximum): a softer contact lets (1 - d) of the "
+                      "unconstrained acceleration through; the friction rows then creep (d = 0.99: path 0.55 "
+                      "mm, d = 0.9: 3.9 mm; study: solimp)", str),
     "refsafe": Setting(False, "MuJoCo's refsafe flag (timeconst >= 2 dt); off so that solref auto can use "
-                       "0.8 dt with RK4", bool),
+                       "1 dt with RK4 (2 dt: 0.083 deg lean, 0.82 mm path)", bool),
     "condim": Setting(3, "contact dimension 3 | 4 | 6. 3: condim 4 and 6 add torsional/rolling friction "
                       "that MuJoCo cannot make zero (0 becomes 1e-5; study: condim)", int, choices=(3, 4, 6)),
-    "friction": Setting(5.0, "sliding friction coefficient (both geoms). 5: rolling without slip is the "
-                        "reference's assumption; with 1 or 2 the contact slides at its impacts (lean error "
-                        "0.12 deg vs 0.06; study: friction)", float, positive=True),
+    "friction": Setting(5.0, "sliding friction coefficient of the pair. 5: rolling without slip is the "
+                        "reference's assumption. The preload adds mu * preload to the friction budget, so "
+                        "with the preload on the wheel cannot slide and 0.5, 1, 2 give the same results "
+                        "(study: friction)", float, positive=True),
     "rim": Setting("ellipsoid", "contact geom: ellipsoid (radii Rw, Rw, rim_halfwidth: a knife edge) | "
                    "cylinder (half-height rim_halfwidth). A thick cylinder touches at the rim's edge, "
                    "off the wheel plane, when leaning (study: rim)", str, choices=("ellipsoid", "cylinder")),
@@ -76,7 +103,9 @@ SETTINGS = {
                              positive=True),
     "rotor": Setting("held", "held: q8dot held at Omega by a large spin armature and a speed servo (the "
                      "paper's assumption 5: the motor does work, the Jacobi integral is the invariant) | "
-                     "servo: a plain speed servo rotor_kv, no armature | free: no motor (T + V is the "
+                     "servo: a plain speed servo rotor_kv, no armature (chain = hinge only: in the ball "
+                     "chain its damping acts on the carrier's pitch, which has only the carrier's inertia "
+                     "and the soft pitch constraint, and RK4 blows up) | free: no motor (T + V is the "
                      "invariant; a different machine; study: rotor)", str, choices=("held", "servo", "free")),
     "rotor_kv": Setting(1.0, "gain of the plain speed servo (rotor = servo), N m s; RK4 needs kv dt / (2 I_G) "
                         "< 2.8", float, positive=True),
@@ -85,7 +114,7 @@ SETTINGS = {
     "rotor_rate": Setting(10.0, "speed servo of the held rotor: kv = rotor_armature * rate, 1/s (removes "
                           "the remaining drift of q8dot)", float),
     "tilt_armature": Setting(1e3, "armature of the tilt joint, kg m^2: q7 is prescribed, its motor is "
-                             "stiff; the gyroscopic reaction moves it by ~1e-7 rad (study: tilt)", float,
+                             "stiff; the gyroscopic reaction moves it by ~1e-6 rad (study: motors)", float,
                              positive=True),
     "tilt_omega": Setting(50.0, "tilt servo natural frequency, rad/s (kp = A w^2, kv = 2 A w, plus the "
                           "feed-forward A q7ddot)", float, positive=True),
@@ -94,8 +123,8 @@ SETTINGS = {
                                positive=True),
     "height": Setting("knife", "initial centre height: knife = Rw cos q2, the analytic model's (the 1 mm "
                       "ellipsoid overlaps the floor by 0.37 um at 20 deg, so the contact carries its load "
-                      "from the first step) | touch = the rim geom just touching (the contact starts "
-                      "unloaded: the wheel drops 9 um and rings; study: tiny)", str, choices=("knife", "touch")),
+                      "from the first step) | touch = the rim geom just touching (the same errors to three "
+                      "digits with the preload; study: tiny)", str, choices=("knife", "touch")),
     "chunk": Setting(0.25, "simulated seconds per rollout call (progress and fall checks between calls; "
                      "results do not depend on it)", float, positive=True),
 }
@@ -146,19 +175,23 @@ def model_options(settings: dict) -> dict:
     else:
         solref = _solref(s["solref"], "solref")
     solimp = _solimp(s["solimp"], "solimp")
-    floor_solref = None if str(s["floor_solref"]).strip().lower() == "same" else _solref(s["floor_solref"],
-                                                                                         "floor_solref")
-    floor_solimp = None if str(s["floor_solimp"]).strip().lower() == "same" else _solimp(s["floor_solimp"],
-                                                                                         "floor_solimp")
+
+    def same_or(name):
+        return None if str(s[name]).strip().lower() == "same" else _solref(s[name], name)
+
     if s["rim_halfwidth"] <= 0:
         raise SettingsError("engine 'mujoco': setting rim_halfwidth must be positive")
+    if not (math.isfinite(s["preload"]) and s["preload"] >= 0):
+        raise SettingsError("engine 'mujoco': setting preload must be >= 0 (N)")
     return {
-        "timestep": dt, "integrator": s["integrator"], "cone": s["cone"], "impratio": s["impratio"],
-        "noslip_iterations": s["noslip_iterations"], "tolerance": s["tolerance"],
+        "chain": s["chain"], "timestep": dt, "integrator": s["integrator"], "cone": s["cone"],
+        "impratio": s["impratio"], "noslip_iterations": s["noslip_iterations"], "tolerance": s["tolerance"],
         "iterations": s["iterations"], "solver": s["solver"], "refsafe": bool(s["refsafe"]),
+        "warmstart": bool(s["warmstart"]), "island": bool(s["island"]),
         "rim": s["rim"], "rim_halfwidth": s["rim_halfwidth"], "condim": s["condim"],
-        "friction": s["friction"], "solref": solref, "solimp": solimp,
-        "floor_solref": floor_solref, "floor_solimp": floor_solimp, "rotor": s["rotor"], "rotor_kv": s["rotor_kv"],
+        "friction": s["friction"], "solref": solref, "solreffriction": same_or("solreffriction"),
+        "solimp": solimp, "pitch_solref": same_or("pitch_solref"), "preload": float(s["preload"]),
+        "rotor": s["rotor"], "rotor_kv": s["rotor_kv"],
         "rotor_armature": s["rotor_armature"], "rotor_rate": s["rotor_rate"],
         "tilt_armature": s["tilt_armature"], "tilt_omega": s["tilt_omega"],
         "carrier_inertia": s["carrier_inertia"],
@@ -193,6 +226,10 @@ class MujocoSimulation:
                               "implemented (only 'none')")
         par = scenario.params
         self.opts = model_options(settings)
+        if self.opts["chain"] == "ball" and self.opts["rotor"] == "servo" and scenario.has_rotor:
+            raise SettingsError("engine 'mujoco': rotor = servo needs chain = hinge (in the ball chain the "
+                                "servo's damping acts on the carrier's pitch, which only the carrier's tiny "
+                                "inertia and the soft pitch constraint hold, and RK4 blows up)")
         try:
             self.model = mjcf.compile_model(par, **self.opts)
         except ValueError as e:
@@ -200,7 +237,7 @@ class MujocoSimulation:
         m = self.model
         self.data = mujoco.MjData(m)
         self.dt = float(m.opt.timestep)
-        self.lay = mapping.layout(scenario.has_rotor)
+        self.lay = mapping.layout(scenario.has_rotor, self.opts["chain"])
         ini = scenario.initial
         q0 = np.array([ini.q1, ini.q2, ini.q3, ini.q4, ini.q5, ini.q7])
         u0 = np.array([ini.u1, ini.u2, ini.u3])
@@ -295,7 +332,7 @@ class MujocoSimulation:
                 # after an instability MuJoCo resets the state (time back to 0): treat it as non-finite
                 bad = ~np.isfinite(block).all(axis=1) | (np.abs(block[:, 0] - (k + 1 + np.arange(n)) * dt)
                                                          > 0.5 * dt)
-                over = np.abs(block[:, self.i_qpos + self.lay.lean]) >= fall
+                over = np.abs(mapping.lean(block[:, self.i_qpos:self.i_qpos + m.nq], self.lay)) >= fall
                 if bad.any() or over.any():
                     j_bad = int(np.argmax(bad)) if bad.any() else n
                     j_over = int(np.argmax(over)) if over.any() else n
@@ -323,28 +360,33 @@ class MujocoSimulation:
         qpos, qvel, sd = self._resample(ts, states, sens)
         q7 = None if self.lay.rotor else input_table(self.scenario, ts)[0]
         Rw = self.scenario.params.Rw
-        q, u = mapping.from_engine(qpos, qvel, Rw, self.lay, q7=q7)
+        ini = self.scenario.initial
+        q, u = mapping.from_engine(qpos, qvel, Rw, self.lay, q7=q7, like=(ini.q1, ini.q3))
         extra = mapping.contact_diagnostics(qpos, qvel, Rw, self.lay)
         # MuJoCo's own T + V (sensors), less the armatures' kinetic energy (no physical body)
         extra["engine_energy"] = sd[:, 0] + sd[:, 1] - 0.5 * np.sum(self.arm * qvel**2, axis=1)
         # MuJoCo's own contact (sensor rim_contact: found, force (3), dist, linvel (3))
         extra["contact_found"] = (sd[:, 2] > 0).astype(float)
-        extra["normal_force"] = sd[:, 3]
+        # the contact's normal force less the preload it carries back (the net load, the reference's)
+        extra["normal_force"] = np.where(sd[:, 2] > 0, sd[:, 3] - self.opts["preload"], 0.0)
         extra["contact_slip"] = np.hypot(sd[:, 8], sd[:, 9])
         if self.lay.rotor:
             # q8dot (rad/s): Omega for the held rotor, free otherwise (the analytic energy assumes Omega)
-            extra["q8dot"] = qvel[:, self.lay.spin]  # the harness uses it when rotor = "free"
+            extra["q8dot"] = qvel[:, self.lay.spin_dof]  # the harness uses it when rotor = "free"
         stats = {"engine_s": engine_s, "steps": int(k), "dt": self.dt,
                  "contact_lost_steps": int(np.sum(sens[:k, 2] <= 0))}
         return RunResult(t=ts, q=q, u=u, stop=stop, extra=extra, stats=stats)
 
     def _resample(self, ts, states, sens):
         """qpos, qvel, sensordata at the sample times: the step rows where the samples lie on the
-        step grid, else cubic Hermite in qpos (qvel as slopes) and linear in qvel and sensors."""
+        step grid, else cubic Hermite in qpos (its time derivative from qvel as slopes; the ball
+        joint's quaternion renormalized) and linear in qvel and sensors."""
+        from . import mapping
+
         dt = self.dt
-        nq = self.model.nq
+        nq, nv = self.model.nq, self.model.nv
         P = states[:, self.i_qpos:self.i_qpos + nq]
-        V = states[:, self.i_qvel:self.i_qvel + nq]
+        V = states[:, self.i_qvel:self.i_qvel + nv]
         x = ts / dt
         i = np.rint(x).astype(int)
         if np.all(np.abs(x - i) < 1e-6) and i.max() < len(states):
@@ -354,7 +396,8 @@ class MujocoSimulation:
         s = np.clip(x - i0, 0.0, 1.0)[:, None]
         h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
         h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-        qp = h00 * P[i0] + h10 * dt * V[i0] + h01 * P[i1] + h11 * dt * V[i1]
+        Pd = mapping.qpos_rate(P, V, self.lay)
+        qp = mapping.normalize(h00 * P[i0] + h10 * dt * Pd[i0] + h01 * P[i1] + h11 * dt * Pd[i1], self.lay)
         qv = (1 - s) * V[i0] + s * V[i1]
         sd = (1 - s) * sens[i0] + s * sens[i1]
         return qp, qv, sd
