@@ -91,19 +91,43 @@ def overlay_plots(ref, trajs: dict, out_dir, scenario: str) -> list[Path]:
     return paths
 
 
-def fit_order(steps, errors) -> float:
-    """Least-squares slope of log(error) against log(step) over the finite, positive points."""
+# below this the reference (Kane at rtol 1e-12, its own lean error ~1e-11 rad, docs/kane.md)
+# cannot resolve an error, so such points are left out of a fitted slope
+REFERENCE_FLOOR = 1e-10
+
+
+def fit_order(steps, errors, finest: int = 3) -> float:
+    """Least-squares slope of log(error) against log(step) over the ``finest`` smallest steps
+    (the asymptotic range; coarse steps bend the line) whose error is finite and above the
+    reference's floor."""
     s = np.asarray(steps, dtype=float)
     e = np.asarray(errors, dtype=float)
-    ok = np.isfinite(e) & (e > 0) & np.isfinite(s) & (s > 0)
+    ok = np.isfinite(e) & (e > REFERENCE_FLOOR) & np.isfinite(s) & (s > 0)
     if ok.sum() < 2:
         return math.nan
-    return float(np.polyfit(np.log(s[ok]), np.log(e[ok]), 1)[0])
+    s, e = s[ok], e[ok]
+    idx = np.argsort(s)[:finest]
+    return float(np.polyfit(np.log(s[idx]), np.log(e[idx]), 1)[0])
+
+
+_LINES = ["-", "--", ":", "-."]
+_MARKS = ["o", "s", "^", "D"]
+
+
+def _series_style(engine: str, i: int) -> dict:
+    return {"color": _STYLE.get(engine, {}).get("color"), "linestyle": _LINES[i % 4], "marker": _MARKS[i % 4]}
+
+
+def _label(engine, variant, rs, shown):
+    lab = f"{engine} {variant}"
+    hidden = len(rs) - len(shown)
+    return lab + (f" ({hidden} run{'s' * (hidden > 1)} stopped early, not shown)" if hidden else "")
 
 
 def work_precision_plots(table, out_dir, metric: str = "err_q2_max") -> list[Path]:
     """From bench rows: error against wall time per simulated second (log-log), one line per
-    engine and variant, per scenario; and error against the step size with the fitted order."""
+    engine and variant, per scenario; and error against the step size with the fitted order.
+    Runs that stopped early (fell, failed) are left out of the lines and counted in the legend."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -113,14 +137,20 @@ def work_precision_plots(table, out_dir, metric: str = "err_q2_max") -> list[Pat
         series = {}
         for r in rows:
             series.setdefault((r["engine"], r["variant"], r["knob"]), []).append(r)
+        nth = {}
+        styles = {}
+        for key in sorted(series):
+            styles[key] = _series_style(key[0], nth.setdefault(key[0], 0))
+            nth[key[0]] += 1
         fig, a = plt.subplots(figsize=(9, 6.5))
         for (engine, variant, knob), rs in sorted(series.items()):
-            pts = sorted((m["wall_per_sim_s_median"], m[metric], m["knob_value"]) for m in rs
-                         if np.isfinite(m.get(metric, np.nan)) and np.isfinite(m.get("wall_per_sim_s_median", np.nan)))
+            ok = [m for m in rs if not m.get("note") and np.isfinite(m.get(metric, np.nan))
+                  and np.isfinite(m.get("wall_per_sim_s_median", np.nan))]
+            pts = sorted((m["wall_per_sim_s_median"], m[metric], m["knob_value"]) for m in ok)
             if not pts:
                 continue
             w, e, _ = zip(*pts)
-            a.loglog(w, e, "o-", label=f"{engine} {variant}", **{k: v for k, v in _st(engine).items() if k == "color"})
+            a.loglog(w, e, label=_label(engine, variant, rs, ok), **styles[(engine, variant, knob)])
         a.set_xlabel("wall time per simulated second [s]")
         a.set_ylabel(f"{metric.replace('_', ' ')} over the run [rad]" if "q" in metric else metric)
         a.grid(alpha=0.3, which="both")
@@ -130,14 +160,15 @@ def work_precision_plots(table, out_dir, metric: str = "err_q2_max") -> list[Pat
 
         fig, ax = plt.subplots(1, 2, figsize=(13, 5.5))
         for (engine, variant, knob), rs in sorted(series.items()):
-            pts = sorted((m["knob_value"], m[metric]) for m in rs if np.isfinite(m.get(metric, np.nan)))
+            ok = [m for m in rs if not m.get("note") and np.isfinite(m.get(metric, np.nan))]
+            pts = sorted((m["knob_value"], m[metric]) for m in ok)
             if not pts:
                 continue
             s, e = zip(*pts)
             a = ax[0] if knob == "dt" else ax[1]
             p = fit_order(s, e)
-            a.loglog(s, e, "o-", label=f"{engine} {variant} (slope {p:.2f})",
-                     **{k: v for k, v in _st(engine).items() if k == "color"})
+            a.loglog(s, e, label=_label(engine, variant, rs, ok).replace(f"{engine} {variant}", f"{engine} {variant} (slope {p:.2f})", 1),
+                     **styles[(engine, variant, knob)])
         ax[0].set_xlabel("time step dt [s]")
         ax[1].set_xlabel("relative tolerance rtol")
         for a in ax:
@@ -145,7 +176,7 @@ def work_precision_plots(table, out_dir, metric: str = "err_q2_max") -> list[Pat
             a.grid(alpha=0.3, which="both")
             if a.lines:
                 a.legend(loc="best", fontsize=7)
-        ax[0].set_title("time steppers: error against step (fitted order in the legend)")
+        ax[0].set_title("time steppers: error against step (slope over the 3 finest steps)")
         ax[1].set_title("error-controlled integrators: error against rtol")
         fig.suptitle(f"convergence, {sc}")
         paths.append(_save(fig, out / f"convergence_{sc}.png"))

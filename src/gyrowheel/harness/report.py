@@ -93,7 +93,9 @@ def write_report(results_dir, out_dir) -> Path:
         md += ["### Cheapest setting reaching a lean error", "", bn.summary_markdown(rec), ""]
         for p in work_precision_plots(rec, figs / "bench"):
             md.append(f"![{p.stem}]({_rel(p, out)})")
-        md += ["", "### Fitted convergence orders (log lean error against log step / rtol)", "",
+        md += ["", "### Fitted convergence orders (slope of log lean error against log step or rtol, "
+               "over the three finest settings with errors above the reference's 1e-10 rad floor; a slope far "
+               "below the method's order marks an accuracy floor)", "",
                "| scenario | engine | variant | knob | fitted slope | points |", "|---|---|---|---|---|---|"]
         groups = {}
         for r in rec:
