@@ -192,13 +192,7 @@ def pitfall_facts() -> list[dict]:
     # the rim: contact distance of a wheel placed to touch, over 1/32 turn
     for implicit in (True, False):
         sim = E.build(sc, implicit_cylinder=implicit)
-        d = []
-        for q3 in np.linspace(0, 2 * np.pi / 32, 9):
-            jp = sim.jpos0.copy()
-            jp[5] = q3
-            sim.set_state(jp, sim.jvel0)
-            pb.performCollisionDetection(physicsClientId=sim.cid)
-            d.append(sim.contact_depth())
+        d = sim.rim_depth_profile()
         fact(f"contact depth over 1/32 turn, implicit_cylinder={implicit}",
              f"{min(d) * 1e6:.3g} to {max(d) * 1e6:.3g} um", "wheel placed to touch (rounded-rim model)")
         sim.close()

@@ -253,13 +253,7 @@ def test_guard_implicit_cylinder_and_margin(E, pb):
     32-gon hull has 0.77 mm facets (facts table); below the 1 mm margin the cylinder inverts."""
     for implicit, lo in ((True, 1e-9), (False, 5e-4)):
         sim = E.build(_sc(), implicit_cylinder=implicit)
-        d = []
-        for q3 in np.linspace(0, 2 * np.pi / 32, 9):
-            jp = sim.jpos0.copy()
-            jp[5] = q3
-            sim.set_state(jp, sim.jvel0)
-            pb.performCollisionDetection(physicsClientId=sim.cid)
-            d.append(sim.contact_depth())
+        d = sim.rim_depth_profile()
         if implicit:
             assert max(map(abs, d)) < lo
         else:

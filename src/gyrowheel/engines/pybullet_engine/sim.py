@@ -227,6 +227,19 @@ class PyBulletSimulation:
         cps = pb.getContactPoints(self.ground, self.body, -1, self.jw, physicsClientId=self.cid)
         return -min((cp[8] for cp in cps), default=float("nan"))
 
+    def rim_depth_profile(self, span: float = 2 * np.pi / 32, n: int = 9) -> list[float]:
+        """Bullet's contact depth (m) with the wheel at its initial pose turned by 0..span about
+        the axle: constant for a round rim, rippled for a faceted hull."""
+        d = []
+        for q3 in np.linspace(0.0, span, n):
+            jp = self.jpos0.copy()
+            jp[5] = q3
+            self.set_state(jp, self.jvel0)
+            pb.performCollisionDetection(physicsClientId=self.cid)
+            d.append(self.contact_depth())
+        self.set_state(self.jpos0, self.jvel0)
+        return d
+
     def close(self):
         self._finalizer()
         self._tmp.cleanup()
