@@ -103,6 +103,8 @@ def test_report_from_stored_results_never_simulates(tmp_path, monkeypatch):
     sc = scenarios.load("paper_robot")
     cmp = run_compare(sc, ["kane"], duration=1.0, repeats=1, quiet=True)
     write_compare(cmp, tmp_path / "res" / "cmp")
+    disk = engines.simulate("kane", scenarios.load("paper_disk"), duration=1.0)
+    disk.write_csv(tmp_path / "res" / "single" / "disk.csv")
     bn.run_bench(tmp_path / "res" / "bench", ["paper_robot"], ["kane"], duration=1.0, repeats=1,
                  sweeps={"kane": [("dop853", {}, "rtol", [1e-5, 1e-7])]}, quiet=True)
 
@@ -114,12 +116,13 @@ def test_report_from_stored_results_never_simulates(tmp_path, monkeypatch):
     assert main(["report", str(tmp_path / "res"), "--out", str(tmp_path / "rep")]) == 0
     text = (tmp_path / "rep" / "report.md").read_text()
     assert "## paper_robot" in text and "Work-precision" in text and "The bracket belongs to n2" in text
+    assert "single/disk.csv" in text and "fig5_coordinates" in text  # a stored lone trajectory
     pngs = list((tmp_path / "rep").rglob("*.png"))
-    assert len(pngs) >= 4 + 6 + 2  # overlays, paper figures (reference + kane), bench plots
+    assert len(pngs) >= 4 + 6 + 2 + 3  # overlays, paper figures (reference + kane), bench, the disk
     for p in pngs:
         assert p.stat().st_size > 5000
 
 
 def test_report_on_empty_dir_is_an_error(tmp_path, capsys):
     assert main(["report", str(tmp_path), "--out", str(tmp_path / "rep")]) == 2
-    assert "no compare.json or bench.csv" in capsys.readouterr().err
+    assert "no compare.json, bench.csv or trajectory" in capsys.readouterr().err

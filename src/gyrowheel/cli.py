@@ -178,7 +178,7 @@ def cmd_models(args) -> int:
 
 def cmd_demo(args) -> int:
     """The README's main job: the paper's figures from the reference (robot and disk, 10 s), every
-    installed engine against the reference on paper_robot over 3 s, and the report."""
+    installed engine against the reference on paper_robot and paper_disk over 3 s, the report."""
     from . import engines, scenarios
     from .harness.compare import DEFAULT_ENGINES, run_compare, text_table, to_doc, write_compare
     from .harness.report import write_report
@@ -191,11 +191,13 @@ def cmd_demo(args) -> int:
         f = traj.write_csv(out / "reference" / f"{name}_kane.csv")
         figs = paper_figures(traj, out / "reference" / "figures", prefix=f"{name}_")
         print(f"{f}: {traj.stop.reason} at {traj.stop.t:g} s; figures {', '.join(p.name for p in figs)}")
-    cmp = run_compare(scenarios.load("paper_robot"), DEFAULT_ENGINES, duration=args.duration,
-                      repeats=args.repeats, quiet=args.quiet)
-    cmp.command = ["gyrowheel"] + sys.argv[1:]
-    write_compare(cmp, out / "compare_paper_robot")
-    print(text_table(to_doc(cmp)))
+    for name in ("paper_robot", "paper_disk"):
+        cmp = run_compare(scenarios.load(name), DEFAULT_ENGINES, duration=args.duration,
+                          repeats=args.repeats, quiet=args.quiet)
+        cmp.command = ["gyrowheel"] + sys.argv[1:]
+        write_compare(cmp, out / f"compare_{name}")
+        print(f"{name}, {cmp.scenario.duration:g} s:")
+        print(text_table(to_doc(cmp)))
     rep = write_report(out, out / "report")
     print(f"report: {rep}")
     return 0

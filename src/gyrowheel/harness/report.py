@@ -19,13 +19,25 @@ from .plots import fit_order, overlay_plots, work_precision_plots
 __all__ = ["write_report", "find_results"]
 
 
-def find_results(results_dir) -> tuple[list[Path], list[Path]]:
+def find_results(results_dir) -> tuple[list[Path], list[Path], list[Path]]:
+    """compare.json files, bench.csv files, and trajectory CSVs that belong to no comparison."""
     root = Path(results_dir)
     if not root.is_dir():
         raise ValueError(f"results directory {str(root)!r}: not found")
     compares = sorted(p for p in root.rglob("compare.json"))
     benches = sorted(p for p in root.rglob("bench.csv"))
-    return compares, benches
+    owned = {c.parent / "trajectories" for c in compares}
+    singles = []
+    for p in sorted(root.rglob("*.csv")):
+        if p.parent in owned or p.name == "bench.csv":
+            continue
+        try:
+            with open(p) as fh:
+                if fh.readline().startswith("# gyrowheel-trajectory "):
+                    singles.append(p)
+        except (OSError, UnicodeDecodeError):
+            continue
+    return compares, benches, singles
 
 
 def _rel(p: Path, base: Path) -> str:
@@ -49,9 +61,9 @@ def _provenance_lines(prov: dict) -> list[str]:
 
 
 def write_report(results_dir, out_dir) -> Path:
-    compares, benches = find_results(results_dir)
-    if not compares and not benches:
-        raise ValueError(f"results directory {str(results_dir)!r}: no compare.json or bench.csv under it")
+    compares, benches, singles = find_results(results_dir)
+    if not compares and not benches and not singles:
+        raise ValueError(f"results directory {str(results_dir)!r}: no compare.json, bench.csv or trajectory under it")
     out = Path(out_dir)
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
@@ -110,7 +122,22 @@ def write_report(results_dir, out_dir) -> Path:
             last = [json.loads(x) for x in prov.read_text().splitlines() if x.strip()][-1]
             md += ["Provenance (latest bench run):"] + _provenance_lines(last.get("provenance", {})) + [""]
 
-    md += ["## The derived equations, next to the paper's", ""]
+    if singles:
+        md += ["## Stored trajectories: the paper's figures", ""]
+        for p in singles:
+            tr = Trajectory.read_csv(p)
+            tag = p.stem
+            pf = paper_figures(tr, figs / "trajectories", prefix=f"{tag}_")
+            stop = tr.stop
+            md.append(f"- `{_rel(p, Path(results_dir))}` ({tr.meta.get('engine', '?')}, "
+                      f"{tr.meta.get('scenario', {}).get('name', '?')}, stop: {stop.reason} at {stop.t:g} s): "
+                      + ", ".join(f"[fig{q.stem.split('_fig', 1)[1]}]({_rel(q, out)})" for q in pf))
+        md.append("")
+        for p in singles[:2]:
+            for q in sorted((figs / "trajectories").glob(f"{p.stem}_fig*.png"))[:3]:
+                md.append(f"![{q.stem}]({_rel(q, out)})")
+        md.append("")
+
     text = resources.files("gyrowheel.kane").joinpath("derivation.md").read_text()
     md += [line if not line.startswith("#") else "#" + line for line in text.splitlines()]
     return write_atomic(out / "report.md", "\n".join(md) + "\n")
