@@ -418,7 +418,7 @@ def test_cli_simulate(E, tmp_path):
 
 @pytest.mark.parametrize("model", [{"model": "bearing", "mu": 0.1}, {"model": "rolling", "mu": 0.1},
                                    {"model": "yaw_pitch", "mu_yaw": 0.05, "mu_pitch": 0.02}])
-def test_friction_follows_the_scenarios_law(model, reference):
+def test_friction_follows_the_scenarios_law(E, model, reference):
     """The friction torques (scenarios.friction, the reference's law) applied per step: the wheel
     slows as in the reference. Measured over 1 s at the defaults: u3 error 6.7e-3 / 7.0e-3 /
     2.1e-3 rad/s against a slow-down of 0.39 / 0.40 / 1.15 rad/s (bearing, rolling, yaw_pitch),

@@ -178,7 +178,7 @@ def text_table(doc: dict) -> str:
     rows = []
     for r in doc["engines"]:
         if r["status"] != "ok":
-            rows.append([r["engine"], f"{r['status']}: {r['message']}"[:70]] + [""] * len(cols))
+            rows.append([r["engine"], f"{r['status']}: {r['message']}"] + [""] * len(cols))
         else:
             rows.append([r["engine"], settings_summary(r["settings"])]
                         + [_fmt(k, f, r["metrics"].get(k)) for k, _, f in cols])
