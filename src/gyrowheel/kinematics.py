@@ -121,9 +121,9 @@ def speeds_from_wheel(R_AC_, w_C):
 def contact_slip(R_AC_, x_C, v_C, w_C, Rw):
     """Kinematics of the ideal contact of a knife-edge wheel with pose (R_AC, x_C).
 
-    Returns dict: ``P`` the lowest rim point (m), ``slip`` the horizontal velocity of the
-    wheel's material point there (m/s, a vector), ``slip_speed`` its norm, ``penetration``
-    Rw cos q2 - z(C*) (m, positive = the rim is below the ground).
+    Returns dict: ``P`` the lowest rim point (m), ``vP`` the velocity of the wheel's material
+    point there (m/s, all three components), ``slip`` its horizontal part, ``slip_speed`` the
+    norm of that, ``penetration`` Rw cos q2 - z(C*) (m, positive = the rim is below the ground).
     """
     q1, q2, _ = angles_from_wheel(R_AC_)
     b2 = R_AB(q1, q2)[..., :, 1]
@@ -134,6 +134,7 @@ def contact_slip(R_AC_, x_C, v_C, w_C, Rw):
     vP_h[..., 2] = 0.0
     return {
         "P": P,
+        "vP": vP,
         "slip": vP_h,
         "slip_speed": np.linalg.norm(vP_h, axis=-1),
         "penetration": Rw * np.cos(q2) - x_C[..., 2],

@@ -196,8 +196,7 @@ def contact_kinematics(R_AC, x_C, v_C, w_C, Rw):
     ``penetration`` Rw cos q2 - z(C*) (m) -- via ``kinematics.contact_slip``.
     """
     cs = K.contact_slip(R_AC, x_C, v_C, w_C, Rw)
-    vP = _a(v_C) + np.cross(_a(w_C), cs["P"] - _a(x_C))
-    return {"vP": vP, "slip": cs["slip_speed"], "penetration": cs["penetration"], "P": cs["P"]}
+    return {"vP": cs["vP"], "slip": cs["slip_speed"], "penetration": cs["penetration"], "P": cs["P"]}
 
 
 # --- the rigid-body variant of the study (rigid.py): bodies with their own rotation parameters ---
