@@ -15,8 +15,11 @@ KNOB = "rtol"
 SETTINGS = {
     "method": Setting("dop853", "integrator: dop853 (error control), dop853-fixed or rk4 (fixed step h)",
                       str, choices=("dop853", "dop853-fixed", "rk4")),
-    "rtol": Setting(1e-10, "relative tolerance (dop853)", float, positive=True),
-    "atol": Setting(1e-12, "absolute tolerance (dop853)", float, positive=True),
+    "rtol": Setting(1e-10, "relative tolerance (dop853). 1e-10: lean error 2.5e-11 rad over 10 s of "
+                    "paper_robot in 14 ms; the error scales with rtol down to ~1e-11 (docs/kane.md)",
+                    float, positive=True),
+    "atol": Setting(1e-12, "absolute tolerance (dop853); 1e-12 keeps it below rtol times every state "
+                    "component of the built-ins", float, positive=True),
     "h": Setting(None, "fixed step, s (dop853-fixed, rk4)", float, positive=True),
     "max_step": Setting(np.inf, "largest step, s (dop853)", float, positive=True),
 }

@@ -37,6 +37,9 @@ __all__ = [
 BUILTIN_DIR = "builtin"
 PAPER_INITIAL = dict(q1=0.0, q2=math.radians(20.0), q3=0.0, q4=0.0, q5=0.0, q7=0.0,
                      u1=0.0, u2=0.0, u3=15.0, Omega=1500.0)
+# the default fall angle: at 80 deg the centre of the knife-edge wheel is Rw cos 80 = 0.03 m up;
+# a real wheel's hub or shell would be on the ground, and the engines' finite-width rims no
+# longer touch where the knife edge does, so the comparison ends there
 DEFAULT_FALL_DEG = 80.0
 _TOP_KEYS = ("name", "description", "duration", "params", "initial", "inputs", "friction", "events")
 _ANGLES = ("q1", "q2", "q3", "q7")
