@@ -150,7 +150,7 @@ def pitfall_facts() -> list[dict]:
     def spin_decay(**settings):
         """Rotor and wheel rates after 1 s in the air, gravity off, rotor free: % lost."""
         sim = E.build(sc, rotor="free", **settings)
-        c, b = sim.cid, sim.body
+        c = sim.cid
         pb.setGravity(0, 0, 0, physicsClientId=c)
         jp, jv = sim.jpos0.copy(), sim.jvel0.copy()
         jp[2] += 1.0  # lift off the ground

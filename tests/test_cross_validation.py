@@ -4,11 +4,9 @@ The cases, their tolerances and the measurements behind them are data in
 tests/cross_validation.toml. Re-measure with `python bench/cross_validation_measure.py`.
 """
 
-import math
 import tomllib
 from pathlib import Path
 
-import numpy as np
 import pytest
 from conftest import require_engine
 

@@ -193,7 +193,6 @@ def test_initial_state_is_exact(ex):
 # --- mass properties ------------------------------------------------------------------------------
 def _mass_matrix_from_params(par, lay, c):
     """M(c) = sum_b m_b Jv^T Jv + Jw^T (R I R^T) Jw, from Params and kinematics' frames only."""
-    from gyrowheel.engines.exudyn_engine import mapping
 
     n = lay.n
     q1 = c[lay.i_psi]

@@ -143,7 +143,6 @@ def test_lagrange_projection_agrees_with_kane(K):
     qk.update({s.g: L.params["g"], s.M: L.params["M"], s.Rw: L.params["R_w"], s.I_C: L.params["I_C"],
                s.I_G: L.params["I_G"], s.Omega: L.params["Omega"]})
     kane_res = kane_res.subs(qk)
-    ud = sm.symbols("ud1:4", real=True)
     kane_res = kane_res.subs({sm.Symbol(f"ud{i + 1}", real=True): L.ud[i] for i in range(3)})
     syms = list(L.q) + list(L.u) + list(L.ud) + [L.q7, L.q7d, L.q7dd, L.T2, L.tau_r, L.tau_y]
     pars = [L.params[k] for k in ("g", "M", "R_w", "I_C", "I_G", "Omega", "M_p", "M_g")]

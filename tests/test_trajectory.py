@@ -24,9 +24,6 @@ def test_csv_round_trip(tmp_path):
 
 
 def test_atomic_write_leaves_nothing_on_failure(tmp_path):
-    class Boom(str):
-        pass
-
     target = tmp_path / "f.txt"
     with pytest.raises(TypeError):
         write_atomic(target, 12345)  # not a string

@@ -5,13 +5,11 @@ regression guard of the compiled right-hand side. python tests/data/make_golden.
 """
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 
 from gyrowheel.kane.rhs import pack, rhs_py
-from gyrowheel.params import Params
 from gyrowheel.scenarios import from_dict
 
 CASES = [

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..provenance import provenance
 from ..trajectory import Trajectory
-from .base import EngineError, EngineUnavailable, RunResult, Setting, SettingsError
+from .base import EngineError, EngineUnavailable, RunResult, SettingsError
 
 __all__ = ["ENGINES", "get", "simulate", "sample_times", "EngineUnavailable", "EngineError",
            "SettingsError", "is_available"]
@@ -42,7 +42,7 @@ def get(name: str):
     except ModuleNotFoundError as e:
         missing = e.name or "?"
         if missing.startswith("gyrowheel"):
-            raise EngineUnavailable(f"engine {name!r} is not part of this gyrowheel build yet") from None
+            raise  # a broken gyrowheel module is a bug, not a missing package
         raise EngineUnavailable(
             f"engine {name!r} needs the Python package {missing!r}: pip install {missing}") from None
 

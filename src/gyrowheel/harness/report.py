@@ -55,7 +55,7 @@ def _provenance_lines(prov: dict) -> list[str]:
     if g.get("dirty"):
         commit += " (with uncommitted changes)"
     return [f"- machine: {m.get('cpu', '?')}, {m.get('cpus', '?')} CPUs, {m.get('platform', '?')}, Python {m.get('python', '?')}",
-            f"- versions: " + ", ".join(f"{k} {x}" for k, x in sorted(v.items())),
+            "- versions: " + ", ".join(f"{k} {x}" for k, x in sorted(v.items())),
             f"- gyrowheel commit: {commit}",
             f"- created: {prov.get('created_utc', '?')}"]
 

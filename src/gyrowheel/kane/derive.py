@@ -199,8 +199,6 @@ def derive() -> KaneModel:
     Mred = MM[:3, :3] - MM[:3, 3:] * MM[3:, :3]
     fred = ff[:3, :] - MM[:3, 3:] * ff[3:, :]
 
-    mass_sub = {s.Mw + s.Mp + s.Mg: s.M}
-
     def tidy(e):
         e = _to_plain(e, s)
         e = sm.expand(e).subs(s.Mw, s.M - s.Mp - s.Mg)
@@ -229,11 +227,12 @@ def derive() -> KaneModel:
         Gt[i] = sm.simplify(-gpart)
         Nt[i] = sm.trigsimp(sm.simplify(-(rest - gpart)))
 
-    S = _S_matrix(s)
-
-    # energies (velocities with the constraints applied: the Cs velocity is rolling-consistent
-    # once u4, u5 are replaced by the constraint solution)
+    # the rolling constraints solved for the dependent speeds; with the kinematic equations they
+    # give qdot = S(q) u, and the constraint-consistent velocities for the energies
     dep = sm.solve(velocity_constraints, [u4, u5], dict=True)[0]
+    S = sm.Matrix([[sm.simplify(sm.expand(qdot_sol[qi.diff(t)].subs(dep)).coeff(uj)) for uj in s.u]
+                   for qi in s.q])
+
     T = sum(b.kinetic_energy(A) for b in bodies)
     T = _to_plain(sm.expand(T.subs(qdot_sol).subs(dep)), s)
     T = sm.expand(T.subs(s.Mw, s.M - s.Mp - s.Mg))
@@ -247,25 +246,6 @@ def derive() -> KaneModel:
     Tsimp = sm.simplify(T)
 
     frames = dict(fr, Pw=Pw, bodies=bodies, loads=loads, kd=kd, constraints=velocity_constraints,
-                  dependent=dep, KM=KM, mass_sub=mass_sub)
+                  dependent=dep, KM=KM)
     return KaneModel(s, Mtilde, Nt, Gt, E, Ff, S, Tsimp, V, h, (T2_, T1_, T0_), frames)
 
-
-def _S_matrix(s: Symbols) -> sm.Matrix:
-    """qdot = S(q) u with the rolling constraints solved: from the kinematic equations."""
-    q1, q2 = s.q[0], s.q[1]
-    u1, u2, u3 = s.u
-    # q4dot, q5dot from the constraint v(Pw) = 0 (solved in derive(); restated by the geometry)
-    kd = kinematic_equations(s)
-    qdots = sm.solve(kd, [qi.diff(t) for qi in s.q], dict=True)[0]
-    rows = []
-    fr = build_system(s)
-    A, B, C, Cs = fr["A"], fr["B"], fr["C"], fr["Cs"]
-    Cs.set_vel(A, Cs.pos_from(fr["O"]).dt(A).subs(qdots))
-    Pw = Cs.locatenew("Pw", -s.Rw * B.y)
-    vPw = Pw.v2pt_theory(Cs, A, C).subs(qdots)
-    dep = sm.solve([vPw.dot(A.x), vPw.dot(A.y)], list(s.ud), dict=True)[0]
-    for i, qi in enumerate(s.q):
-        e = qdots[qi.diff(t)].subs(dep)
-        rows.append([sm.simplify(sm.expand(e).coeff(uj)) for uj in s.u])
-    return sm.Matrix(rows)

@@ -28,7 +28,7 @@ __all__ = ["METHODS", "solve", "COEFFS"]
 
 METHODS = {"dop853": 0, "dop853-fixed": 1, "rk4": 2}
 COEFFS = (
-    np.ascontiguousarray(_dc.A), np.ascontiguousarray(_dc.B), np.ascontiguousarray(_dc.C),
+    np.ascontiguousarray(_dc.A), np.ascontiguousarray(_dc.C),
     np.ascontiguousarray(_dc.E3), np.ascontiguousarray(_dc.E5), np.ascontiguousarray(_dc.D),
 )
 
@@ -90,7 +90,7 @@ def _interp(method, Fd, x_old, f_old, x_new, f_new, h, theta, out):
 
 @numba.njit(cache=True)
 def solve(p, t0, x0, h_in, t_end, t_out, Y_out, k_out, method, rtol, atol, max_step,
-          A, B, C, E3, E5, D):
+          A, C, E3, E5, D):
     """Integrate from (t0, x0) to t_end, writing samples Y_out[k] at t_out[k] for k >= k_out.
 
     Returns (status, t, x, k_out, h_next, nfev, nsteps, nrejected, event_index, t_event).

@@ -280,7 +280,7 @@ class ExudynSimulation:
 
     # ------------------------------------------------------------------------------------------
     def run(self, t_samples, progress=None) -> RunResult:
-        exu, mbs = self.exu, self.mbs
+        mbs = self.mbs
         t_samples = np.asarray(t_samples, dtype=float)
         duration = float(t_samples[-1])
         fall = math.radians(self.scenario.events.fall_angle_deg)

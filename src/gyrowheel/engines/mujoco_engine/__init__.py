@@ -282,8 +282,6 @@ class MujocoSimulation:
         import mujoco
         from mujoco import rollout
 
-        from . import mapping
-
         m, d = self.model, self.data
         t_samples = np.asarray(t_samples, dtype=float)
         dt = self.dt
@@ -312,7 +310,7 @@ class MujocoSimulation:
         return self._result(t_samples, states[:k + 1], sens[:k + 1], k, stop, engine_s)
 
     def _roll(self, rollout, m, d, states, sens, ctrl, nstep, per_chunk, warm, warnings, progress, t_end):
-        import mujoco
+        from . import mapping
 
         dt = self.dt
         fall = math.radians(self.scenario.events.fall_angle_deg)
