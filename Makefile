@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out
 
-.PHONY: venv demo test models codegen bench clean
+.PHONY: venv browser demo test models codegen bench clean
 
 # A virtual environment with the project and all four engines; re-made when pyproject changes.
 $(BIN)/.installed: pyproject.toml
@@ -20,7 +20,11 @@ venv: $(BIN)/.installed
 demo: venv
 	$(BIN)/gyrowheel demo --out $(OUT)
 
-test: venv
+# a headless Chromium for the report's browser test, from the system packages when missing
+browser:
+	bash scripts/ensure-chromium
+
+test: venv browser
 	GYROWHEEL_REQUIRE_ENGINES=1 $(BIN)/python -m pytest -q
 
 models: venv

@@ -88,7 +88,7 @@ def _chromium():
     exe = shutil.which("chromium") or shutil.which("chromium-browser")
     if exe is None:
         if os.environ.get("GYROWHEEL_REQUIRE_ENGINES") == "1":
-            pytest.fail("chromium is not installed (.ci/run installs it)")
+            pytest.fail("chromium is not installed (`make test` installs it: scripts/ensure-chromium)")
         pytest.skip("chromium is not installed (apt-get install chromium)")
     return exe
 
