@@ -20,8 +20,8 @@ import numba
 import numpy as np
 
 from gyrowheel import engines, scenarios
-from gyrowheel.model.dynamics import rhs
-from gyrowheel.model.packed import pack
+from gyrowheel.models.gyrover.dynamics import rhs
+from gyrowheel.models.gyrover.packed import pack
 from gyrowheel.kane.sim import initial_state, integrate
 from gyrowheel.provenance import provenance
 

@@ -29,7 +29,7 @@ import numpy as np
 from gyrowheel import engines
 from gyrowheel.harness import study as harness_study
 from gyrowheel.harness.study import Variant, run_study, write_rows
-from gyrowheel.model.kinematics import unwrap_like
+from gyrowheel.models.gyrover.kinematics import unwrap_like
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"

@@ -16,8 +16,8 @@ import time
 import numpy as np
 
 from gyrowheel.contract import EngineError
-from gyrowheel.model import kinematics as K
-from gyrowheel.model.packed import inputs_at, pack
+from gyrowheel.models.gyrover import kinematics as K
+from gyrowheel.models.gyrover.packed import inputs_at, pack
 
 
 def rigid_bodies_initial(scenario) -> dict:
@@ -55,7 +55,7 @@ def simulate_rigid(scenario, dt=1e-3, node="euler_parameters", newton_tol=1e-10,
     mbs = SC.AddSystem()
     ntype = {"euler_parameters": exu.NodeType.RotationEulerParameters,
              "rotation_vector": exu.NodeType.RotationRotationVector}[node]
-    rotor = scenario.has_rotor
+    rotor = scenario.params.has_rotor
     m_wheel = par.Mw + par.Mp + (0.0 if rotor else par.Mg)
     wheel = mbs.CreateRigidBody(
         inertia=RigidBodyInertia(mass=m_wheel, inertiaTensor=np.diag([par.I_C, par.I_C, 2 * par.I_C])),

@@ -99,8 +99,8 @@ def convergence(duration=3.0, names=BUILTIN, hs=(1e-3, 5e-4, 2e-4, 1e-4)):
 
 def _trapezoidal_kane(sc, h, T):
     """The trapezoidal rule (Newton to 1e-14) on the Kane ODE x' = f(t, x): states every 1 ms."""
-    from gyrowheel.model.dynamics import rhs_py
-    from gyrowheel.model.packed import pack
+    from gyrowheel.models.gyrover.dynamics import rhs_py
+    from gyrowheel.models.gyrover.packed import pack
 
     p = pack(sc)
     ini = sc.initial

@@ -22,7 +22,7 @@ import numpy as np
 
 from gyrowheel import engines, scenarios
 from gyrowheel.harness.modes import reference_boundaries, run_modes, scenario_at, write_modes
-from gyrowheel.model.linear import linearise, operating_point, pair_square
+from gyrowheel.models.gyrover.linear import linearise, operating_point, pair_square
 
 OUT = Path(__file__).resolve().parent / "results"
 

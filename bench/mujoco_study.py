@@ -29,7 +29,7 @@ import numpy as np
 from gyrowheel import engines, scenarios
 from gyrowheel.harness import study as harness_study
 from gyrowheel.harness.study import Variant, reference as study_reference, run_study, write_rows
-from gyrowheel.model.kinematics import unwrap_like
+from gyrowheel.models.gyrover.kinematics import unwrap_like
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"
@@ -304,8 +304,8 @@ def creep():
     contact point moving round the rim), over the damping b = 2 / timeconst, predicts the slip.
     Measured: the mean lateral slip of the wheel's material point at the ideal contact, 0.1-1 s,
     from the engine's states (steady_turn_robot, the reference's mean rates)."""
-    from gyrowheel.engines.mujoco import mapping
-    from gyrowheel.model import kinematics as kin
+    from gyrowheel.engines.mujoco.gyrover import mapping
+    from gyrowheel.models.gyrover import kinematics as kin
 
     sc = scenarios.load("steady_turn_robot")
     ref = reference("steady_turn_robot", 1.0)

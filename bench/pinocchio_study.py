@@ -174,8 +174,8 @@ def _time(f, n, repeats):
 
 
 def rhs_cost(repeats=5, n=20_000, out=OUT):
-    from gyrowheel.model.dynamics import rhs_py
-    from gyrowheel.model.packed import pack
+    from gyrowheel.models.gyrover.dynamics import rhs_py
+    from gyrowheel.models.gyrover.packed import pack
 
     sc = scenarios.load("paper_robot")
     spec = engines.spec(ENGINE)
@@ -273,7 +273,7 @@ def _projection_accelerations(sim, Rw):
     """The projection's a(C*) and the material contact point's acceleration at the initial state."""
     import pinocchio as pin
 
-    from gyrowheel.model import kinematics as kin
+    from gyrowheel.models.gyrover import kinematics as kin
 
     yd = sim.dyn.rhs(0.0, sim.y0)
     q, v = sim.dyn.state(0.0, sim.y0)

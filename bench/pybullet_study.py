@@ -173,7 +173,7 @@ def pitfall_facts() -> list[dict]:
     """Each PyBullet pitfall of docs/engines/pybullet.md, measured in isolation (group 'facts')."""
     import pybullet as pb
 
-    from gyrowheel.engines.pybullet import model as U
+    from gyrowheel.engines.pybullet.gyrover import build as U
 
     spec = engines.spec(ENGINE)
     sc = scenarios.load(R)
@@ -214,8 +214,8 @@ def pitfall_facts() -> list[dict]:
 def bullet_facts(pb, p) -> list[dict]:
     """The pitfalls seen on bare PyBullet clients (no stepper): thin cylinder, shape arrays,
     the process-global threshold, changeDynamics(localInertiaDiagonal)."""
-    from gyrowheel.engines.pybullet import mapping as Mp
-    from gyrowheel.engines.pybullet import model as U
+    from gyrowheel.engines.pybullet.gyrover import mapping as Mp
+    from gyrowheel.engines.pybullet.gyrover import build as U
 
     out, fact = _fact_rows()
     c = pb.connect(pb.DIRECT)

@@ -12,7 +12,8 @@ from conftest import require_engine
 
 import gyrowheel
 from gyrowheel import engines
-from gyrowheel.contract import FEATURES, EngineError, SettingsError
+from gyrowheel.contract import EngineError, SettingsError
+from gyrowheel.harness.capabilities import FEATURES
 from gyrowheel.harness import capabilities
 from gyrowheel.kane.engine import REFERENCE_SETTINGS
 

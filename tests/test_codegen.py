@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import sympy as sm
 
-from gyrowheel.kane import codegen
-from gyrowheel.model import equations as gen
-from gyrowheel.kane.lagrange import derive_lagrange
-from gyrowheel.model.dynamics import rhs_py
-from gyrowheel.model.packed import inputs_at, pack
+from gyrowheel.models.gyrover import codegen
+from gyrowheel.models.gyrover import equations as gen
+from gyrowheel.models.gyrover.lagrange import derive_lagrange
+from gyrowheel.models.gyrover.dynamics import rhs_py
+from gyrowheel.models.gyrover.packed import inputs_at, pack
 from gyrowheel.scenarios import from_dict
-from gyrowheel.model.friction import friction_torques
+from gyrowheel.models.gyrover.friction import friction_torques
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "golden_kane.json").read_text())
 
@@ -27,7 +27,7 @@ def test_committed_code_is_a_fresh_derivation():
 
 
 def test_generated_udot_matches_lambdified_derivation():
-    from gyrowheel.kane.derive import derive
+    from gyrowheel.models.gyrover.derive import derive
 
     K = derive()
     s = K.sym
@@ -91,7 +91,7 @@ def test_golden_values_agree_with_lagrange(case, lagrange_udot):
 
 def test_numeric_eq19_matches_the_right_hand_side():
     """kane.eq19 / S_matrix (the numeric matrices users get) reproduce the compiled xdot."""
-    from gyrowheel.model.eq19 import S_matrix, eq19
+    from gyrowheel.models.gyrover.eq19 import S_matrix, eq19
 
     g = GOLDEN[2]  # params, tilt input and drive torque all non-trivial
     sc = from_dict({"name": "golden", "duration": 1.0, "params": g["params"], "initial": g["initial"],

@@ -13,11 +13,11 @@ import pytest
 from conftest import require_engine
 
 from gyrowheel import engines, scenarios
-from gyrowheel.model import PAPER, STATE_NAMES
-from gyrowheel.model.control import SAT_Q7, SAT_T1EQ, SAT_T2, Controller, Limits, Noise, Replay
-from gyrowheel.model.linear import linearise, operating_point as lin_op
-from gyrowheel.model.lqr import controllability, design, operating_point, plant, steady_lean_for_radius, zoh
-from gyrowheel.model.signals import Signal
+from gyrowheel.models.gyrover import PAPER, STATE_NAMES
+from gyrowheel.models.gyrover.control import SAT_Q7, SAT_T1EQ, SAT_T2, Controller, Limits, Noise, Replay
+from gyrowheel.models.gyrover.linear import linearise, operating_point as lin_op
+from gyrowheel.models.gyrover.lqr import controllability, design, operating_point, plant, steady_lean_for_radius, zoh
+from gyrowheel.signals import Signal
 
 ENGINES = ["kane", "pinocchio", "exudyn", "mujoco", "pybullet"]
 # T1eq constant, T2 jumps at 0.25 s (a tick of the 100 Hz controller): a prescribed signal that a

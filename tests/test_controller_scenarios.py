@@ -1,4 +1,4 @@
-"""The scenario's [controller] table (scenarios/controller.py): validation like the rest of the
+"""The scenario's [controller] table (models/gyrover/controller.py): validation like the rest of the
 schema (one line naming the key, exit 2 at the CLI), the built-in controlled scenarios, their
 goals in the reference, and the closed-loop metrics (harness/closed_loop.py)."""
 
@@ -106,7 +106,7 @@ def test_explicit_gains_and_a_wheel_rate_schedule():
 
 def test_a_passed_controller_wins_over_the_scenarios():
     sc = scenarios.load("ctrl_balance").with_duration(0.1)
-    from gyrowheel.model.control import Controller, Replay
+    from gyrowheel.models.gyrover.control import Controller, Replay
 
     c = Controller(Replay(lambda t: 0.0, lambda t: 0.0), 100.0)
     tr = engines.simulate("kane", sc, controller=c)

@@ -16,8 +16,8 @@ import pytest
 from conftest import require_engine
 
 from gyrowheel import engines, scenarios
-from gyrowheel.contract import FEATURES, EngineSpec, EngineUnavailable, load_ref
-from gyrowheel.runloop import stop_message
+from gyrowheel.contract import EngineSpec, EngineUnavailable, load_ref
+from gyrowheel.harness.capabilities import FEATURES
 from gyrowheel.settings import SettingsError, format_value
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,7 +104,10 @@ def test_fall_stops_at_the_event_with_the_shared_message(spec):
     tr = engines.simulate(spec.name, sc)
     fall = sc.events.fall_angle_deg
     assert tr.stop.reason == "fall", tr.stop.message
-    assert tr.stop.message == stop_message("fall", tr.stop.t, fall)
+    # the model's one wording of its fall event (ModelSpec.events), the same for every engine
+    fall_event = next(ev for ev in sc.spec.events if ev.reason == "fall")
+    assert tr.stop.message == fall_event.message(fall, tr.stop.t)
+    assert tr.stop.message.startswith("the robot fell: |q2| reached 60 deg")
     assert tr.t[-1] == tr.stop.t and 0.2 < tr.stop.t < 0.3  # the reference falls at 0.254 s
     np.testing.assert_allclose(abs(tr["q2"][-1]), math.radians(fall), rtol=0, atol=1e-9)
     assert np.all(np.abs(tr["q2"][:-1]) < math.radians(fall))

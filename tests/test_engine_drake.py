@@ -13,8 +13,8 @@ from conftest import require_engine
 
 from gyrowheel import engines, scenarios
 from gyrowheel.contract import SettingsError
-from gyrowheel.model import kinematics as kin
-from gyrowheel.model.params import PAPER
+from gyrowheel.models.gyrover import kinematics as kin
+from gyrowheel.models.gyrover.params import PAPER
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +23,7 @@ def dk():
 
 
 def _stepper(dk, scenario="paper_robot", **settings):
-    from gyrowheel.engines.drake.sim import DrakeStepper
+    from gyrowheel.engines.drake.gyrover.sim import DrakeStepper
 
     sc = scenarios.load(scenario) if isinstance(scenario, str) else scenario
     return DrakeStepper(sc, dk.resolve(settings))
@@ -31,7 +31,7 @@ def _stepper(dk, scenario="paper_robot", **settings):
 
 def _set(s, q, u, q7dot=0.3, Omega=1500.0, height=None):
     """Put the paper state (q (6,), u (3,)) into the stepper's plant context."""
-    from gyrowheel.engines.drake import mapping
+    from gyrowheel.engines.drake.gyrover import mapping
 
     c, r = mapping.to_engine(q, u, q7dot, Omega, PAPER.Rw, s.rotor, height=height)
     s.plant.SetPositionsAndVelocities(s.pctx, np.concatenate([c[s.perm_q], r[s.perm_v]]))
@@ -128,7 +128,7 @@ def test_mass_properties(dk):
 
 
 def test_chain_is_the_papers_geometry(dk):
-    """Drake's body poses and spatial velocities equal gyrowheel.model.kinematics at asymmetric
+    """Drake's body poses and spatial velocities equal gyrowheel.models.gyrover.kinematics at asymmetric
     states: the joint readings are the paper's angles and the carrier is the lean frame B."""
     s = _stepper(dk, plant="continuous")
     pl = s.plant
@@ -151,7 +151,7 @@ def test_chain_is_the_papers_geometry(dk):
 
 
 def test_mapping_round_trip_against_reference_states(dk, reference):
-    from gyrowheel.engines.drake import mapping
+    from gyrowheel.engines.drake.gyrover import mapping
 
     ref = reference("paper_robot", 1.0)
     for i in (0, 250, 999):
@@ -177,7 +177,7 @@ def test_the_pairs_contact_properties_are_the_rims(dk):
     weights their dissipations; the ground is made (nearly) rigid, finite because an infinite
     stiffness turned SAP's Hessian into NaN, so the pair's stiffness is the rim's setting:
     at rest with 1 um of penetration the continuous plant's normal force is k x 1 um."""
-    from gyrowheel.engines.drake.model import GROUND_STIFFNESS
+    from gyrowheel.engines.drake.gyrover.build import GROUND_STIFFNESS
 
     assert math.isfinite(GROUND_STIFFNESS)
     for k in (1e6, 1e8):
@@ -212,7 +212,7 @@ def test_rim_touches_where_the_analytic_model_does(dk):
 def test_the_convex_integrator_runs(dk):
     """Pitfall: Drake's convex integrator (cenic) refused massless bodies ("Composite for body
     'x_stage' has zero mass"); with it the stages and the gimbal carry STAGE_MASS of Mp."""
-    from gyrowheel.engines.drake.model import STAGE_MASS
+    from gyrowheel.engines.drake.gyrover.build import STAGE_MASS
 
     s = _stepper(dk, "paper_disk", plant="continuous", integrator="cenic")
     assert s.plant.GetBodyByName("x_stage").default_mass() == STAGE_MASS
@@ -272,7 +272,7 @@ def test_relaxation_time_zero_bounces(dk):
 def test_time_varying_inputs_are_followed(dk):
     """A sine tilt rate and a T2 step: the PD-held tilt (SAP) and the armature servo (TAMSI)
     follow q7(t)."""
-    from gyrowheel.model.packed import pack, q7_at
+    from gyrowheel.models.gyrover.packed import pack, q7_at
 
     sc = scenarios.from_dict({"name": "sine", "duration": 0.5, "inputs": {
         "T1eq": {"type": "sine", "amplitude": 0.2, "frequency": 2.0},
@@ -286,10 +286,10 @@ def test_time_varying_inputs_are_followed(dk):
 
 
 def test_the_committed_model_is_the_default_model(dk):
-    """models/sdf/gyrowheel_drake.sdf (robot_sdf with the model's OPTIONS) is what the engine
+    """models/gyrover/sdf/gyrowheel_drake.sdf (robot_sdf with the model's OPTIONS) is what the engine
     builds at its default settings; it parses, with the three actuators."""
-    from gyrowheel.engines.drake.model import model_options
-    from gyrowheel.engines.drake.model import robot_sdf
+    from gyrowheel.engines.drake.gyrover.build import model_options
+    from gyrowheel.engines.drake.gyrover.build import robot_sdf
 
     assert robot_sdf(PAPER, **model_options(dk.resolve({}))) == robot_sdf(PAPER)
     s = _stepper(dk)

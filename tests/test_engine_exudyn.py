@@ -18,7 +18,7 @@ from conftest import require_engine
 
 from gyrowheel import engines, runloop, scenarios
 from gyrowheel.contract import EngineError, SettingsError
-from gyrowheel.model import kinematics as K
+from gyrowheel.models.gyrover import kinematics as K
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +111,7 @@ STATES = [  # q1..q5, q7, u1..u3, q7dot, Omega, q8: asymmetric, heading past 90 
 @pytest.mark.parametrize("root", ["centre", "contact"])
 @pytest.mark.parametrize("rotor", [True, False])
 def test_mapping_round_trip(ex, root, rotor):
-    from gyrowheel.engines.exudyn import mapping
+    from gyrowheel.engines.exudyn.gyrover import mapping
 
     lay = mapping.layout(root, rotor)
     Rw = 0.17
@@ -142,7 +142,7 @@ def test_mapping_round_trip(ex, root, rotor):
 def test_engine_frames_match_physics(ex, root):
     """Exudyn's own link poses and velocities, at mapped states, are docs/conventions.md's frames: the
     tree's joint axes and signs are those of the mapping."""
-    from gyrowheel.engines.exudyn import mapping
+    from gyrowheel.engines.exudyn.gyrover import mapping
 
     sim = ex.make(scenarios.load("paper_robot"), {"root": root})
     Rw = sim.scenario.params.Rw
@@ -181,7 +181,7 @@ def test_initial_state_is_exact(ex):
                                           "u1": 0.2, "u2": -0.5, "u3": -14.0, "Omega": 1500.0}})
     sim = ex.make(sc)
     R, x, v, w = sim.model.link_pose(sim.model.c0, sim.model.v0, "wheel")
-    from gyrowheel.engines.exudyn import mapping
+    from gyrowheel.engines.exudyn.gyrover import mapping
 
     assert np.linalg.norm(mapping.contact_kinematics(R, x, v, w, sc.params.Rw)["vP"]) < 1e-12
     tr = engines.simulate("exudyn", sc, duration=0.5)
@@ -238,7 +238,7 @@ def test_mass_properties(ex, name, root):
     assert masses.sum() == pytest.approx(par.M, abs=1e-14)
     assert masses[tree["wheel"]] == par.Mw
     np.testing.assert_allclose(inert[tree["wheel"]], np.diag([par.I_C, par.I_C, 2 * par.I_C]), atol=1e-15)
-    if sc.has_rotor:
+    if sc.params.has_rotor:
         assert masses[tree["carrier"]] == par.Mp and masses[tree["rotor"]] == par.Mg
         np.testing.assert_allclose(inert[tree["rotor"]], np.diag([par.I_G, par.I_G, 2 * par.I_G]), atol=1e-15)
         assert masses[tree["gimbal"]] == 0.0
@@ -412,7 +412,7 @@ def test_chunks_do_not_change_the_numbers(ex):
     """SolveSteps chunk by chunk gives the states of one SolveSystem over the whole duration, to
     the last bit, and the same Newton iterations, whatever the chunk."""
     sc = scenarios.load("paper_robot").with_duration(0.5)
-    from gyrowheel.engines.exudyn.sim import simulation_settings
+    from gyrowheel.engines.exudyn.gyrover.sim import simulation_settings
 
     one = ex.make(sc)
     ss = simulation_settings(one.exu, one.settings, 0.5, one.nsteps)

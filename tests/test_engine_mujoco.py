@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from gyrowheel import engines, scenarios
-from gyrowheel.model import kinematics as kin
+from gyrowheel.models.gyrover import kinematics as kin
 from gyrowheel.contract import EngineError, SettingsError
-from gyrowheel.model.params import PAPER
+from gyrowheel.models.gyrover.params import PAPER
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,7 @@ CHAINS = ("ball", "hinge")
 
 
 def _model(mj, params=PAPER, **settings):
-    from gyrowheel.engines.mujoco import model
+    from gyrowheel.engines.mujoco.gyrover import build as model
     from gyrowheel.engines.mujoco.engine import model_options
 
     return model.compile_model(params, **model_options(mj.resolve(settings)))
@@ -83,7 +83,7 @@ def test_friction_models_are_refused_in_one_line(mj):
 
 @pytest.mark.parametrize("chain", CHAINS)
 def test_model_compiles_from_strings_for_the_scenarios_params(mj, mujoco_mod, chain):
-    from gyrowheel.engines.mujoco import model as mjcf
+    from gyrowheel.engines.mujoco.gyrover import build as mjcf
 
     p = PAPER.replace(Rw=0.2, Mp=3.0)
     m = _model(mj, p, chain=chain)
@@ -108,14 +108,14 @@ def test_committed_files_load_and_match_the_generator(mj, mujoco_mod):
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    m_file = mujoco_mod.MjModel.from_xml_path(str(root / "models/mjcf/scene.xml"))
+    m_file = mujoco_mod.MjModel.from_xml_path(str(root / "models/gyrover/mjcf/scene.xml"))
     m_str = _model(mj)
     assert (m_file.nq, m_file.nv, m_file.nu) == (m_str.nq, m_str.nv, m_str.nu)
     np.testing.assert_array_equal(m_file.body_mass, m_str.body_mass)
     np.testing.assert_array_equal(m_file.body_inertia, m_str.body_inertia)
     assert m_file.opt.timestep == m_str.opt.timestep
     # the keyframe is the paper's initial state, rolling without slip
-    from gyrowheel.engines.mujoco import mapping
+    from gyrowheel.engines.mujoco.gyrover import mapping
 
     lay = mapping.layout(True)
     d = mujoco_mod.MjData(m_file)
@@ -130,8 +130,8 @@ def test_committed_files_load_and_match_the_generator(mj, mujoco_mod):
 
 @pytest.mark.parametrize("chain", CHAINS)
 def test_mass_properties(mj, mujoco_mod, chain):
-    from gyrowheel.engines.mujoco import mapping
-    from gyrowheel.engines.mujoco import model as mjcf
+    from gyrowheel.engines.mujoco.gyrover import mapping
+    from gyrowheel.engines.mujoco.gyrover import build as mjcf
 
     p = PAPER
     ci = mj.settings["carrier_inertia"].default
@@ -164,7 +164,7 @@ def test_mass_properties(mj, mujoco_mod, chain):
 
 
 def _expected_mass_matrix(params, qpos, carrier_inertia, armature):
-    """M(q) from the parameters and gyrowheel.model.kinematics (independent of MuJoCo): the Jacobians
+    """M(q) from the parameters and gyrowheel.models.gyrover.kinematics (independent of MuJoCo): the Jacobians
     of each body's angular velocity come from kinematics.body_velocities with unit joint rates;
     every body's mass centre moves with (xdot, ydot, zdot)."""
     rotor = len(qpos) == 8
@@ -221,7 +221,7 @@ def _ball_bodies(params, qpos, ci):
     inertia and the Jacobian of its angular velocity over the dofs [xdot, ydot, zdot, w (wheel
     frame), q3dot, q7dot, q8dot]. Wheel R_AC = R_B0 R(quat); carrier R_AC R_z(-q3) (hinge
     about -c3); gimbal R_x(-q7), rotor R_z(q8) (kinematics' conventions)."""
-    from gyrowheel.engines.mujoco import mapping
+    from gyrowheel.engines.mujoco.gyrover import mapping
 
     rotor = len(qpos) == 10
     nv = 9 if rotor else 6
@@ -266,7 +266,7 @@ def test_ball_chain_mass_matrix_and_bias_forces_against_the_parameters(mj, mujoc
     """Ball chain: M = M_total Jv'Jv + sum J_w' I J_w + armature from the parameters, and the bias
     (Newton-Euler: J_w' (I Jdot_w v + w x I w) plus gravity, Jdot_w v by central differences along
     the motion), both independent of MuJoCo."""
-    from gyrowheel.engines.mujoco import mapping
+    from gyrowheel.engines.mujoco.gyrover import mapping
 
     m = _model(mj, params)
     d = mujoco_mod.MjData(m)
@@ -304,7 +304,7 @@ def test_rim_touches_where_the_analytic_model_does(mj, mujoco_mod):
     ellipsoid's analytic height to 1e-12 m, it lies w^2 sin(q2) / h ~ w^2 tan(q2) / Rw off the
     wheel plane (2.1 um at 20 deg for w = 1 mm), and so within 1e-5 tan(q2) m of the knife
     edge's contact point."""
-    from gyrowheel.engines.mujoco import mapping
+    from gyrowheel.engines.mujoco.gyrover import mapping
 
     m = _model(mj)
     d = mujoco_mod.MjData(m)
@@ -348,7 +348,7 @@ def test_mapping_round_trip_all_at_once(mj, rotor, chain):
     """Six random asymmetric states there and back in one vectorised call (one state at a time is
     mapping.roundtrip_error, the contract test's). The ball disk's q3 and the ball chain's q1 are
     unwrapped along the states, so they come back modulo 2 pi."""
-    from gyrowheel.engines.mujoco import mapping
+    from gyrowheel.engines.mujoco.gyrover import mapping
 
     lay = mapping.layout(rotor, chain)
     q, u = _states()
@@ -366,7 +366,7 @@ def test_mapping_round_trip_all_at_once(mj, rotor, chain):
 
 @pytest.mark.parametrize("chain", CHAINS)
 def test_mapping_round_trip_of_reference_states(mj, reference, chain):
-    from gyrowheel.engines.mujoco import mapping
+    from gyrowheel.engines.mujoco.gyrover import mapping
 
     ref = reference("paper_robot", 1.0)
     lay = mapping.layout(True, chain)
@@ -379,9 +379,9 @@ def test_mapping_round_trip_of_reference_states(mj, reference, chain):
 
 @pytest.mark.parametrize("chain", CHAINS)
 def test_chain_is_the_papers_geometry(mj, mujoco_mod, chain):
-    """MuJoCo's own body poses and velocities equal gyrowheel.model.kinematics at mapped states (ball
+    """MuJoCo's own body poses and velocities equal gyrowheel.models.gyrover.kinematics at mapped states (ball
     chain: also the pitch constraint is satisfied, b1 horizontal, and the centre never turns)."""
-    from gyrowheel.engines.mujoco import mapping
+    from gyrowheel.engines.mujoco.gyrover import mapping
 
     m = _model(mj, chain=chain)
     d = mujoco_mod.MjData(m)
@@ -581,7 +581,7 @@ def test_pitch_constraint_and_closed_contact(mj, mujoco_mod):
         mujoco_mod.mj_kinematics(m, d)
         pitch.append(d.body("carrier").xmat.reshape(3, 3)[2, 0])
     assert np.abs(pitch).max() < 1e-5
-    from gyrowheel.engines.mujoco import mapping
+    from gyrowheel.engines.mujoco.gyrover import mapping
 
     q, _ = mapping.from_engine(qpos, qvel, PAPER.Rw, lay)
     R_AC = mapping.wheel_motion(qpos, qvel, lay)[0]

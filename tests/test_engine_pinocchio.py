@@ -17,10 +17,10 @@ import pytest
 from conftest import require_engine
 
 from gyrowheel import engines, scenarios
-from gyrowheel.model import kinematics as kin
-from gyrowheel.model.dynamics import rhs_py
-from gyrowheel.model.packed import pack
-from gyrowheel.model.params import PAPER, Params
+from gyrowheel.models.gyrover import kinematics as kin
+from gyrowheel.models.gyrover.dynamics import rhs_py
+from gyrowheel.models.gyrover.packed import pack
+from gyrowheel.models.gyrover.params import PAPER, Params
 
 ROOT = Path(__file__).resolve().parents[1]
 CUSTOM = Params(g=9.7, Mw=2.0, Mp=3.1, Mg=1.7, Rw=0.23, Rg=0.07)
@@ -39,20 +39,20 @@ def pe():
 
 
 def _model(pe, params=PAPER):
-    from gyrowheel.engines.pinocchio.model import build_model
+    from gyrowheel.engines.pinocchio.gyrover.build import build_model
 
     model, _ = build_model(params)
     return model
 
 
 def _hand_mass_matrix(par, layout, qp, q8):
-    """The unconstrained mass matrix from docs/conventions.md's frames (gyrowheel.model.kinematics), by hand.
+    """The unconstrained mass matrix from docs/conventions.md's frames (gyrowheel.models.gyrover.kinematics), by hand.
 
     Angular velocities from the rotation sequence: w_B = q1d a_z - q2d b1, w_C = w_B + q3d b3,
     w_F = w_B - q7d b1, w_G = w_F + q8d f3; all masses at C*: v(C*) = (q4d, q5d, 0) + Rw w_B x b2.
     Columns in the paper's rates (q4, q5, q1, q2, q3, q7, q8), then the joint signs.
     """
-    from gyrowheel.engines.pinocchio.mapping import SIGN
+    from gyrowheel.engines.pinocchio.gyrover.mapping import SIGN
 
     q1, q2, q3, q4, q5, q7 = qp
     RB = kin.R_AB(q1, q2)
@@ -87,10 +87,10 @@ def _hand_mass_matrix(par, layout, qp, q8):
 
 
 def test_committed_urdf_is_generated_and_parses(pe):
-    from gyrowheel.model import MODEL_FILE_HEADER as HEADER
-    from gyrowheel.engines.pinocchio.model import urdf
+    from gyrowheel.models.gyrover import MODEL_FILE_HEADER as HEADER
+    from gyrowheel.engines.pinocchio.gyrover.build import urdf
 
-    text = (ROOT / "models/urdf/gyrowheel_pinocchio.urdf").read_text()
+    text = (ROOT / "models/gyrover/urdf/gyrowheel_pinocchio.urdf").read_text()
     assert text == urdf(PAPER)
     assert text.splitlines()[1] == f"<!-- {HEADER} -->"
     import pinocchio as pin
@@ -104,7 +104,7 @@ def test_committed_urdf_is_generated_and_parses(pe):
 def test_mass_properties_read_back(pe, par):
     import pinocchio as pin
 
-    from gyrowheel.engines.pinocchio.mapping import Layout, to_pin
+    from gyrowheel.engines.pinocchio.gyrover.mapping import Layout, to_pin
 
     model = _model(pe, par)
     lay = Layout.of(model)
@@ -138,7 +138,7 @@ def test_projected_mass_matrix_is_the_papers(pe, path):
     """S^T M S = Mtilde = diag(m11, m22, m33) as printed (docs/conventions.md), at any q7."""
     import pinocchio as pin
 
-    from gyrowheel.engines.pinocchio.mapping import to_pin, y_from_pin
+    from gyrowheel.engines.pinocchio.gyrover.mapping import to_pin, y_from_pin
 
     sc = scenarios.from_dict({"name": "c", "duration": 1.0, "params": CUSTOM.as_dict()})
     sim = pe.make(sc, {"path": path})
@@ -161,7 +161,7 @@ def test_projected_mass_matrix_is_the_papers(pe, path):
 def test_state_mapping_round_trip_and_frames(pe):
     import pinocchio as pin
 
-    from gyrowheel.engines.pinocchio.mapping import Layout, from_pin, paper_from_y, to_pin, y_from_pin
+    from gyrowheel.engines.pinocchio.gyrover.mapping import Layout, from_pin, paper_from_y, to_pin, y_from_pin
 
     par = CUSTOM
     model = _model(pe, par)
@@ -215,7 +215,7 @@ def test_initial_state_and_contact_velocity_zero(pe, name):
 
 
 def test_contact_velocity_zero_at_asymmetric_states(pe):
-    from gyrowheel.engines.pinocchio.mapping import to_pin, y_from_pin
+    from gyrowheel.engines.pinocchio.gyrover.mapping import to_pin, y_from_pin
 
     sc = scenarios.from_dict({"name": "c", "duration": 1.0, "params": CUSTOM.as_dict()})
     for path in ("kinematic", "jacobian"):
@@ -245,7 +245,7 @@ def _golden_scenarios():
 @pytest.mark.parametrize("path", ["kinematic", "jacobian"])
 def test_golden_udot_equals_reference_rhs(pe, path):
     """udot from the Pinocchio projection = the Kane right-hand side (compared, never used)."""
-    from gyrowheel.engines.pinocchio.mapping import JOINT_ORDER, SIGN
+    from gyrowheel.engines.pinocchio.gyrover.mapping import JOINT_ORDER, SIGN
 
     paper_index = {"contact_x": 3, "contact_y": 4, "heading": 0, "lean": 1, "wheel": 2}
     rng = np.random.default_rng(7)

@@ -41,7 +41,7 @@ def _make(E, sc=None, **settings):
 # the model
 
 def test_mass_properties_read_back(E, pb):
-    from gyrowheel.engines.pybullet import model as U
+    from gyrowheel.engines.pybullet.gyrover import build as U
 
     p = _sc().params
     sim = _make(E)
@@ -78,9 +78,9 @@ def test_bare_disk_rotor_is_a_point_mass(E, pb):
 
 def _mass_matrix(q, p, n):
     """Joint-space mass matrix of the chain [xC, yC, zC, q1, q2, q3, q7, q8] from body Jacobians
-    built on gyrowheel.model.kinematics (independent of PyBullet): w_B = q1d a_z - q2d b1,
+    built on gyrowheel.models.gyrover.kinematics (independent of PyBullet): w_B = q1d a_z - q2d b1,
     w_C = w_B + q3d b3, w_G = w_B - q7d b1 + q8d f3, every mass at C*."""
-    from gyrowheel.model import kinematics as kin
+    from gyrowheel.models.gyrover import kinematics as kin
 
     q1, q2, q3 = q[3], q[4], q[5]
     q7, q8 = (q[6], q[7]) if n == 8 else (0.0, 0.0)
@@ -114,10 +114,10 @@ def test_mass_matrix_against_independent(E, pb, name):
 def test_committed_urdf_matches_generator(E):
     from pathlib import Path
 
-    from gyrowheel.model import MODEL_FILE_HEADER as HEADER
-    from gyrowheel.engines.pybullet.model import urdf
+    from gyrowheel.models.gyrover import MODEL_FILE_HEADER as HEADER
+    from gyrowheel.engines.pybullet.gyrover.build import urdf
 
-    path = Path(__file__).resolve().parents[1] / "models" / "urdf" / "gyrowheel_pybullet.urdf"
+    path = Path(__file__).resolve().parents[1] / "models" / "gyrover" / "urdf" / "gyrowheel_pybullet.urdf"
     text = path.read_text()
     assert text.splitlines()[1] == f"<!-- {HEADER} -->"
     assert text == urdf()
@@ -145,8 +145,8 @@ STATES = [  # (q1..q5, q7), (u1..u3), Omega, q7dot: asymmetric, every component 
 
 @pytest.mark.parametrize("q,u,Omega,q7d", STATES)
 def test_mapping_round_trip(E, q, u, Omega, q7d):
-    from gyrowheel.engines.pybullet import mapping
-    from gyrowheel.engines.pybullet.model import BULLET_MARGIN
+    from gyrowheel.engines.pybullet.gyrover import mapping
+    from gyrowheel.engines.pybullet.gyrover.build import BULLET_MARGIN
 
     Rw = 0.17
     for rim in (None, mapping.Rim.cylinder(Rw, 1e-3, BULLET_MARGIN)):
@@ -164,7 +164,7 @@ def test_mapping_round_trip(E, q, u, Omega, q7d):
 @pytest.mark.parametrize("q,u,Omega,q7d", STATES[:2])
 def test_mapping_round_trip_through_the_engine(E, q, u, Omega, q7d):
     """Paper state -> PyBullet joint states (resetJointState) -> read back -> paper state."""
-    from gyrowheel.engines.pybullet import mapping
+    from gyrowheel.engines.pybullet.gyrover import mapping
 
     sim = _make(E)
     jp, jv = mapping.to_engine(q, u, 0.17, rim=sim.rim, Omega=Omega, q7d=q7d)
@@ -180,7 +180,7 @@ def test_mapping_round_trip_through_the_engine(E, q, u, Omega, q7d):
 def test_roundtrip_error_is_at_rounding_level(E, name):
     """The contract's round trip (knife edge and rounded rim, and the floating variant's chain ->
     floating -> chain) at this engine's tolerance: 1e-11 (the floating base's velocities)."""
-    from gyrowheel.engines.pybullet.mapping import roundtrip_error
+    from gyrowheel.engines.pybullet.gyrover.mapping import roundtrip_error
 
     assert roundtrip_error(_sc(name)) < 1e-11
 
@@ -303,7 +303,7 @@ def test_each_build_has_its_own_client(E, pb):
 
 def test_substeps_change_nothing_but_the_call_count(E):
     from gyrowheel import engines
-    from gyrowheel.engines.pybullet.sim import bullet_substep_count
+    from gyrowheel.engines.pybullet.gyrover.sim import bullet_substep_count
 
     r1 = engines.simulate("pybullet", _sc(), {"substeps": 1}, duration=0.05)
     r0 = engines.simulate("pybullet", _sc(), duration=0.05)

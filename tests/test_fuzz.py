@@ -97,7 +97,7 @@ def _signal(level: float):
 
 @st.composite
 def valid_docs(draw) -> dict:
-    """A scenario document inside the validated ranges (scenarios/limits.py), short."""
+    """A scenario document inside the validated ranges (models/gyrover/limits.py), short."""
     doc = {"name": draw(st.sampled_from(["fz", "fuzz case", "ünïcode"])),
            "duration": draw(_f(0.005, 0.05))}
     params = draw(st.fixed_dictionaries({}, optional={

@@ -11,8 +11,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gyrowheel import engines, scenarios
-from gyrowheel.model.dynamics import rhs_py
-from gyrowheel.model.packed import pack
+from gyrowheel.models.gyrover.dynamics import rhs_py
+from gyrowheel.models.gyrover.packed import pack
 from gyrowheel.kane.sim import initial_state, integrate
 
 

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import sympy as sm
 
-from gyrowheel.kane.derive import derive
-from gyrowheel.kane.lagrange import derive_lagrange
+from gyrowheel.models.gyrover.derive import derive
+from gyrowheel.models.gyrover.lagrange import derive_lagrange
 
 
 @pytest.fixture(scope="module")

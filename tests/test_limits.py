@@ -12,7 +12,7 @@ from gyrowheel import engines, scenarios
 from gyrowheel.cli import main
 from gyrowheel.contract import EngineError
 from gyrowheel.runloop import MAX_SAMPLES, SampleGridError, sample_times
-from gyrowheel.scenarios.limits import HARD, RANGES, LimitError
+from gyrowheel.models.gyrover.limits import HARD, RANGES, LimitError
 
 ROBOT = scenarios.load("paper_robot")
 

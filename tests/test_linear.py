@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from gyrowheel.model import PAPER, STATE_NAMES
-from gyrowheel.model.dynamics import rhs_py
-from gyrowheel.model.linear import (RHS_STATE, linearise, operating_point, pair_square, reduced,
+from gyrowheel.models.gyrover import PAPER, STATE_NAMES
+from gyrowheel.models.gyrover.dynamics import rhs_py
+from gyrowheel.models.gyrover.linear import (RHS_STATE, linearise, operating_point, pair_square, reduced,
                                     spectrum)
-from gyrowheel.model.packed import hold_inputs, pack_free
+from gyrowheel.models.gyrover.packed import hold_inputs, pack_free
 
 # asymmetric states (not steady motions): every entry of the Jacobian is exercised
 STATES = [

@@ -17,11 +17,11 @@ from gyrowheel.cli import main
 from gyrowheel.harness.modes import (engine_task, parse_sweep, perturbed_scenario, reference_boundaries,
                                      reference_rows, run_modes, scenario_at)
 from gyrowheel.harness.spectra import fit_pair, matrix_pencil
-from gyrowheel.model import PAPER, Params
-from gyrowheel.model.dynamics import rhs_py
-from gyrowheel.model.linear import linearise, operating_point, pair_square, spectrum
-from gyrowheel.model.packed import pack_free
-from gyrowheel.model.steady import steady_turn_u2
+from gyrowheel.models.gyrover import PAPER, Params
+from gyrowheel.models.gyrover.dynamics import rhs_py
+from gyrowheel.models.gyrover.linear import linearise, operating_point, pair_square, spectrum
+from gyrowheel.models.gyrover.packed import pack_free
+from gyrowheel.models.gyrover.steady import steady_turn_u2
 from gyrowheel.scenarios import from_dict, load
 
 RTOL = 1e-10  # exact closed forms

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from gyrowheel.model.params import PAPER, Params, ParamsError
+from gyrowheel.models.gyrover.params import PAPER, Params, ParamsError
 from gyrowheel.scenarios import (ScenarioError, Signal, SignalError, builtin, builtin_names,
                                  from_dict, load)
 
@@ -37,9 +37,9 @@ def test_builtins():
     r = builtin("paper_robot")
     assert r.initial.q2 == pytest.approx(math.radians(20))
     assert r.initial.u3 == 15.0 and r.initial.Omega == 1500.0
-    assert r.params == PAPER and r.conservative and r.has_rotor
+    assert r.params == PAPER and r.conservative and r.params.has_rotor
     d = builtin("paper_disk")
-    assert d.params.I_G == 0.0 and d.params.M == PAPER.M and not d.has_rotor
+    assert d.params.I_G == 0.0 and d.params.M == PAPER.M and not d.params.has_rotor
     for n in names:
         s = builtin(n)
         assert s.duration > 0 and s.description
@@ -49,7 +49,7 @@ def test_builtins():
 
 
 def test_steady_turn_u2_is_solved():
-    from gyrowheel.model.steady import row1_residual
+    from gyrowheel.models.gyrover.steady import row1_residual
 
     for n in ("steady_turn_disk", "steady_turn_robot"):
         s = builtin(n)
@@ -136,7 +136,7 @@ def test_file_errors(tmp_path):
 
 def test_steady_turn_picks_the_slow_root():
     """The residual is quadratic in u2; the built-ins use the root of smaller |u2| (the wide turn)."""
-    from gyrowheel.model.steady import row1_residual
+    from gyrowheel.models.gyrover.steady import row1_residual
 
     s = builtin("steady_turn_disk")
     r = lambda u2: row1_residual(s.params, s.initial.q2, 0.0, u2, 15.0, s.initial.Omega)  # noqa: E731

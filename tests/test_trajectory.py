@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gyrowheel.harness import model_files as models
-from gyrowheel.model import MODEL_FILE_HEADER, PAPER
+from gyrowheel.models.gyrover import MODEL_FILE_HEADER, PAPER
 from gyrowheel.trajectory import Trajectory, write_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,7 +39,7 @@ def test_every_committed_model_file_is_declared_by_an_engine():
 
 @pytest.mark.parametrize("path", sorted(models.paths()))
 def test_model_files_in_sync_with_parameters(path):
-    """Each committed model file equals what gyrowheel.model.params generates (regenerate with
+    """Each committed model file equals what gyrowheel.models.gyrover.params generates (regenerate with
     `gyrowheel models`); the generated text carries the do-not-edit header."""
     gens = models.available()
     assert path in gens, f"no generator for {path} in this build"

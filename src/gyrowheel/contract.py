@@ -20,14 +20,11 @@ from typing import Any, Callable, Protocol
 
 import numpy as np
 
+from .segment import Segment
 from .settings import Setting, SettingsError
 
 __all__ = ["EngineSpec", "Stepper", "Segment", "roundtrip_states", "EngineError", "EngineUnavailable", "SettingsError",
-           "Setting", "FEATURES"]
-
-# scenario features an engine may or may not support (EngineSpec.supports)
-FEATURES = ("friction.bearing", "friction.rolling", "friction.yaw_pitch", "inputs.T1eq", "inputs.T2",
-            "rotor.free")
+           "Setting", "scenario_features"]
 
 
 class EngineUnavailable(RuntimeError):
@@ -36,27 +33,6 @@ class EngineUnavailable(RuntimeError):
 
 class EngineError(RuntimeError):
     """The engine cannot run this scenario or these settings; the message says why, in one line."""
-
-
-@dataclass
-class Segment:
-    """States an engine reached in one :meth:`Stepper.advance`, in the paper's coordinates.
-
-    ``t`` (n,) s, increasing, after the previous segment's end; ``x`` (n, 9) rows
-    [q1, q2, q3, q4, q5, q7, u1, u2, u3] (rad, m, rad/s); ``extra`` per-row diagnostics (n,).
-    Rows are wherever the engine has states: at the requested sample times, at its own steps,
-    or both. ``dense``: optional, the engine's own interpolant ``dense(t) -> (9,)`` valid on
-    ``dense_span`` (the run loop uses it to locate events and samples there, else cubic
-    Hermite between rows). ``failure``: (reason, message) when the engine could not reach the
-    target (reason ``"domain"`` or ``"error"``); the rows then end where it got.
-    """
-
-    t: np.ndarray
-    x: np.ndarray
-    extra: dict = field(default_factory=dict)
-    dense: Callable[[float], np.ndarray] | None = None
-    dense_span: tuple[float, float] | None = None
-    failure: tuple[str, str] | None = None
 
 
 class Stepper(Protocol):
@@ -74,9 +50,10 @@ class Stepper(Protocol):
         (previous end, t_target] that the run loop wants (rows there avoid interpolation). The
         last row is at ``t_target`` (within 1e-9 dt), or earlier with ``failure`` set."""
 
-    def set_inputs(self, t: float, T1eq: float, T2: float) -> None:
-        """Hold the tilt rate T1eq (rad/s) and the drive torque T2 (N m) from time t on, in place
-        of the scenario's signals (a controller's zero-order hold)."""
+    def set_inputs(self, t: float, *values: float) -> None:
+        """Hold the model's inputs (``ModelSpec.inputs`` order; the robot: the tilt rate T1eq
+        rad/s and the drive torque T2 N m) from time t on, in place of the scenario's signals (a
+        controller's zero-order hold)."""
 
     def stats(self) -> dict:
         """Counters of the run so far (steps, function evaluations, time inside the engine)."""
@@ -101,7 +78,8 @@ class EngineSpec:
     sweep: tuple = ()  # bench: ((variant label, fixed settings, knob, knob values), ...)
     shown: tuple = ()  # settings shown in the compare table besides the knob
     free_rotor: Callable[[dict], bool] = _always  # the run leaves the rotor free (T + V is the invariant)
-    supports: frozenset = frozenset()  # FEATURES this engine runs
+    supports: frozenset = frozenset()  # the models' scenario features (ModelSpec.feature_names) this engine runs
+    models: tuple = ("gyrover",)  # the benchmark models this engine builds (gyrowheel.models)
     model_files: dict = field(default_factory=dict)  # repo path -> "module:function(params) -> str"
     mapping_roundtrip: str = ""  # "module:function(scenario) -> max error" (contract test)
     reference: bool = False  # the analytic reference
@@ -148,7 +126,12 @@ class EngineSpec:
         return self.build(scenario, st)
 
     def check_supported(self, scenario, settings: dict | None = None) -> None:
-        """EngineError (one line) when the scenario needs a feature this engine lacks."""
+        """EngineError (one line) when the engine does not build the scenario's model, or the
+        scenario needs a feature this engine lacks."""
+        model = getattr(scenario, "model", None)
+        if model is not None and model not in self.models:
+            raise EngineError(f"engine {self.name!r} does not build model {model!r} (scenario {scenario.name!r}); "
+                              f"it builds: {', '.join(self.models)}")
         missing = [f for f in scenario_features(scenario) if f not in self.supports]
         if missing:
             raise EngineError(f"engine {self.name!r} does not support {', '.join(missing)} "
@@ -156,27 +139,15 @@ class EngineSpec:
 
 
 def roundtrip_states(scenario):
-    """(q (3, 6), u (3, 3)): the states every mapping round trip checks (``mapping_roundtrip``):
+    """(q (3, nq'), u (3, nu)): the states every mapping round trip checks (``mapping_roundtrip``):
     the scenario's initial state and two asymmetric ones (every coordinate and speed nonzero,
-    q2 of both signs)."""
-    ini = scenario.initial
-    q = np.array([[ini.q1, ini.q2, ini.q3, ini.q4, ini.q5, ini.q7],
-                  [0.7, 0.35, 1.1, -0.3, 0.2, 0.4],
-                  [-2.1, -0.6, 4.0, 1.5, -0.8, -0.25]])
-    u = np.array([[ini.u1, ini.u2, ini.u3], [1.3, -2.2, 14.0], [-0.9, 3.1, -8.0]])
-    return q, u
+    the lean of both signs), from the model's schema (``roundtrip_states``)."""
+    return scenario.spec.schema.roundtrip_states(scenario)
 
 
 def scenario_features(scenario) -> list:
-    """The FEATURES a scenario uses."""
-    out = []
-    if scenario.friction.active:
-        out.append(f"friction.{scenario.friction.model}")
-    if not scenario.inputs.T1eq.is_zero:
-        out.append("inputs.T1eq")
-    if not scenario.inputs.T2.is_zero:
-        out.append("inputs.T2")
-    return out
+    """The model's features a scenario uses (``ModelSpec.features``)."""
+    return scenario.spec.scenario_features(scenario)
 
 
 def load_ref(spec: str) -> Any:

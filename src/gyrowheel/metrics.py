@@ -3,6 +3,11 @@
 All metrics compare an engine's Trajectory with the reference's on the common time grid
 t_k in [0, min(T_engine, T_ref)] (both are sampled on the same grid by the harness; an engine
 sampled elsewhere is interpolated linearly onto the reference's times).
+
+Errors are computed per state column (``err_<column>_max``, ``_rms``) and named by the model's
+roles as well (``err_lean_max``, ``err_heading_max``, ``err_spin_max``, ``err_path_max``,
+``ModelSpec.roles``), so that one tolerance file or figure reads any model; the column names
+(``err_q2_max`` for the robot's lean) stay as aliases, so earlier files and cases still read.
 """
 
 from __future__ import annotations
@@ -15,11 +20,67 @@ from .trajectory import Trajectory
 
 __all__ = ["align", "trajectory_errors", "invariant_drift", "constraint_quality", "cost",
            "nutation_frequency", "turn_rate", "linearised_nutation", "all_metrics", "error_series",
-           "input_power", "work_corrected_invariant", "INVARIANT_NAMES"]
+           "input_power", "work_corrected_invariant", "INVARIANT_NAMES", "invariant_names"]
 
-# what each invariant is, for labels (docs/metrics.md)
-INVARIANT_NAMES = {"jacobi": "Jacobi integral h = T2 - T0 + V (rotor held at Omega)",
-                   "energy": "energy T + V (rotor free)"}
+# the roles whose errors are named by role (ModelSpec.roles); ``path`` is the ground distance
+ERROR_ROLES = ("heading", "lean", "spin")
+GROWTH_ROLES = ("lean", "heading", "path")
+
+
+def _spec(traj: Trajectory):
+    """The trajectory's model (meta["model"]; earlier files: the default model)."""
+    from . import models
+
+    return models.get(traj.meta.get("model") or models.DEFAULT)
+
+
+def invariant_names(traj: Trajectory | None = None) -> dict:
+    """What each invariant column is, for labels (the model's ``invariant_names``)."""
+    from . import models
+
+    if traj is not None:
+        return dict(_spec(traj).invariant_names)
+    out = {}
+    for m in models.names():
+        out.update(models.get(m).invariant_names)
+    return out
+
+
+class _InvariantNames(dict):
+    """INVARIANT_NAMES: every model's invariant labels, read when first used."""
+
+    def _fill(self):
+        if not dict.__len__(self):
+            self.update(invariant_names())
+
+    def __getitem__(self, k):
+        self._fill()
+        return dict.__getitem__(self, k)
+
+    def get(self, k, default=None):
+        self._fill()
+        return dict.get(self, k, default)
+
+    def __contains__(self, k):
+        self._fill()
+        return dict.__contains__(self, k)
+
+    def __iter__(self):
+        self._fill()
+        return dict.__iter__(self)
+
+    def items(self):
+        self._fill()
+        return dict.items(self)
+
+
+INVARIANT_NAMES = _InvariantNames()
+
+
+def _error_columns(spec) -> list:
+    """The state columns whose errors are reported: all but the path's and the prescribed ones."""
+    path = spec.role("path") or ()
+    return [c for c in spec.coordinates if c not in path and c not in spec.prescribed] + list(spec.speeds)
 
 
 def align(traj: Trajectory, ref: Trajectory):
@@ -29,7 +90,7 @@ def align(traj: Trajectory, ref: Trajectory):
     t = ref.t[m]
     same = traj.t.shape[0] >= t.shape[0] and np.allclose(traj.t[: t.shape[0]], t, rtol=0, atol=1e-9)
     cols = {}
-    for c in ("q1", "q2", "q3", "q4", "q5", "q7", "u1", "u2", "u3"):
+    for c in traj.coordinates + traj.speeds:
         x = traj[c]
         cols[c] = x[: t.shape[0]] if same else np.interp(t, traj.t, x)
     for c, x in traj.extra.items():
@@ -39,32 +100,45 @@ def align(traj: Trajectory, ref: Trajectory):
 
 
 def error_series(traj: Trajectory, ref: Trajectory) -> dict:
-    """Errors over time: lean, heading, wheel angle (rad), path distance (m), speeds (rad/s)."""
+    """Errors over time, per state column (the robot: lean, heading, wheel angle in rad, speeds
+    in rad/s) and the path distance (m) where the model has a ``path`` role."""
+    spec = _spec(ref)
     t, e, r = align(traj, ref)
     out = {"t": t}
-    for c in ("q1", "q2", "q3", "u1", "u2", "u3"):
+    for c in _error_columns(spec):
         out[c] = e[c] - r[c]
-    out["path"] = np.hypot(e["q4"] - r["q4"], e["q5"] - r["q5"])
+    path = spec.role("path")
+    if path:
+        out["path"] = np.hypot(e[path[0]] - r[path[0]], e[path[1]] - r[path[1]])
     return out
 
 
 def trajectory_errors(traj: Trajectory, ref: Trajectory) -> dict:
     """max and RMS of |x_e - x_r| for q1, q2, q3, u1..u3 and the path distance; error growth."""
+    spec = _spec(ref)
     es = error_series(traj, ref)
     t = es["t"]
     out = {"horizon_s": float(t[-1]) if len(t) else 0.0}
-    for c in ("q1", "q2", "q3", "u1", "u2", "u3", "path"):
+    for c in [k for k in es if k != "t"]:
         a = np.abs(es[c])
         out[f"err_{c}_max"] = float(a.max()) if a.size else math.nan
         out[f"err_{c}_rms"] = float(np.sqrt(np.mean(a * a))) if a.size else math.nan
-    # growth: max error in the first and in the last second, and the ratio per second
-    for c in ("q2", "q1", "path"):
+    # growth: max error in the first and in the last second
+    growth = [spec.role(r) if r != "path" else "path" for r in GROWTH_ROLES]
+    for c in [g for g in growth if g in es]:
         a = np.abs(es[c])
         if len(t) > 2 and t[-1] >= 2.0:
-            first = a[t <= 1.0].max()
-            last = a[t >= t[-1] - 1.0].max()
-            out[f"err_{c}_first_s"] = float(first)
-            out[f"err_{c}_last_s"] = float(last)
+            out[f"err_{c}_first_s"] = float(a[t <= 1.0].max())
+            out[f"err_{c}_last_s"] = float(a[t >= t[-1] - 1.0].max())
+    # the same numbers named by role (err_lean_max, ...), for tolerance files that read any model
+    for role in ERROR_ROLES + ("path",):
+        col = spec.role(role) if role != "path" else ("path" if "path" in es else None)
+        if col is None or col == role:
+            continue
+        for suffix in ("max", "rms", "first_s", "last_s"):
+            k = f"err_{col}_{suffix}"
+            if k in out:
+                out[f"err_{role}_{suffix}"] = out[k]
     return out
 
 
@@ -100,34 +174,15 @@ def _scenario_of(traj: Trajectory):
 
 def input_power(traj: Trajectory, scenario=None) -> dict:
     """The power (W) that the inputs and friction feed into the run's invariant, per sample,
-    computed from the trajectory alone (docs/metrics.md):
-
-    ``loads`` = (T2 + tau_b) q3dot + tau_r u3 + tau_y q1dot: the drive torque and the bearing
-    friction on the wheel's spin relative to the carrier, rolling and yaw friction from the ground
-    (the identity dh/dt = T2 q3dot + tau_r u3 + tau_y q1dot at constant q7 is
-    tests/test_kane_symbolic.py's);
-
-    ``tilt`` = -dL/dt at fixed (q, u), L = T - V: the tilt input q7(t)'s work, through the Jacobi
-    integral's rate (dh/dt = -dL/dt|explicit + loads); a central difference along (q7dot, q7ddot).
-    For the energy invariant (free rotor) the tilt motor's power is not a function of the state,
-    so ``tilt`` is NaN where q7 moves and 0 where it does not.
-    """
-    from .model.energies import input_power as power
-    from .model.packed import omega, pack
-
+    computed from the trajectory alone by the model (``ModelSpec.input_power``; the robot's
+    formulas: docs/metrics.md): ``{"t", "loads", "tilt", "total"}``."""
     scenario = scenario if scenario is not None else _scenario_of(traj)
     if scenario is None:
         raise ValueError("trajectory: no scenario in its meta, the input power cannot be computed")
-    p = pack(scenario)
-    invariant = traj.meta.get("invariant", "jacobi")
-    n = len(traj.t)
-    om = traj["q8dot"] if (invariant == "energy" and "q8dot" in traj.extra) else np.full(n, omega(p))
-    t = np.ascontiguousarray(traj.t, dtype=float)
-    c = {k: np.ascontiguousarray(traj[k], dtype=float) for k in ("q2", "q7", "u1", "u2", "u3")}
-    loads, tilt = np.empty(n), np.empty(n)
-    power(t, c["q2"], c["q7"], c["u1"], c["u2"], c["u3"], np.ascontiguousarray(om, dtype=float), p,
-          invariant == "energy", loads, tilt)
-    return {"t": t, "loads": loads, "tilt": tilt, "total": loads + tilt}
+    fn = scenario.spec.input_power
+    if fn is None:
+        raise ValueError(f"model {scenario.model!r} declares no input power")
+    return fn(traj, scenario)
 
 
 def _cumulative_integral(t, y):
@@ -227,12 +282,10 @@ def turn_rate(t: np.ndarray, q1: np.ndarray) -> float:
 
 
 def linearised_nutation(scenario) -> float:
-    """Nutation frequency (Hz) of the model linearised about the steady turn at the scenario's
-    initial lean, wheel rate, tilt and rotor speed (``model.steady.linearised_nutation``)."""
-    from .model.steady import linearised_nutation as lin
-
-    ini = scenario.initial
-    return lin(scenario.params, ini.q2, ini.q7, ini.u3, ini.Omega)
+    """Nutation frequency (Hz) of the model linearised about its steady motion at the scenario's
+    initial state (``ModelSpec.linearised_frequency``; NaN where the model declares none)."""
+    fn = scenario.spec.linearised_frequency
+    return float(fn(scenario)) if fn is not None else math.nan
 
 
 def all_metrics(traj: Trajectory, ref: Trajectory, run_walls: list[float] | None = None,
@@ -251,10 +304,15 @@ def all_metrics(traj: Trajectory, ref: Trajectory, run_walls: list[float] | None
     sim = float(traj.t[-1])
     walls = run_walls if run_walls is not None else [traj.meta.get("timing", {}).get("run_s", math.nan)]
     m.update(cost(walls, sim, setup_walls))
-    m["nutation_hz"] = nutation_frequency(traj.t, traj["q2"])
-    m["nutation_hz_ref"] = nutation_frequency(ref.t[ref.t <= sim + 1e-12], ref["q2"][ref.t <= sim + 1e-12])
-    m["turn_rate"] = turn_rate(traj.t, traj["q1"])
-    m["turn_rate_ref"] = turn_rate(ref.t[ref.t <= sim + 1e-12], ref["q1"][ref.t <= sim + 1e-12])
+    spec = _spec(ref)
+    lean, heading = spec.role("lean"), spec.role("heading")
+    keep = ref.t <= sim + 1e-12
+    if lean:
+        m["nutation_hz"] = nutation_frequency(traj.t, traj[lean])
+        m["nutation_hz_ref"] = nutation_frequency(ref.t[keep], ref[lean][keep])
+    if heading:
+        m["turn_rate"] = turn_rate(traj.t, traj[heading])
+        m["turn_rate_ref"] = turn_rate(ref.t[keep], ref[heading][keep])
     m["stop"] = traj.stop.reason
     m["stop_t"] = traj.stop.t
     # when the reference stops at an event (a fall), how far off the engine's stop time is

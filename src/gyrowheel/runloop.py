@@ -1,15 +1,15 @@
 """The one run loop every engine's stepper plugs into.
 
-It owns, for all engines alike: the sample grid (:func:`sample_times`), stop events (the fall
-angle and the model's domain, cos q2 -> 0, located to 1e-13 s on the engine's own dense output
-where it has one, else on the cubic Hermite through the two states around the crossing, whose
-q2 rate -u1 is exact kinematics), the stop messages, progress, resampling onto the sample
+It owns, for all engines and models alike: the sample grid (:func:`sample_times`), stop events
+(the model's declared events, ``ModelSpec.events``: for the robot the fall angle and the
+model's domain, cos q2 -> 0, located to 1e-13 s on the engine's own dense output where it has
+one, else on the cubic Hermite through the two states around the crossing, whose coordinate
+rates come from the model's kinematics), the stop messages, progress, resampling onto the sample
 grid, the budgets (wall time, engine steps: a clean stop with reason ``budget``, the rows so far
 kept), a stiffness notice when an error-controlled engine's step collapses, and the controller ticks: a controller ``c(t, x) -> (T1eq, T2)``
-with ``c.rate_hz`` is called at t = k / rate_hz with the state reached there and the stepper
-holds its inputs until the next tick.
 
-Rows are the paper's state [q1, q2, q3, q4, q5, q7, u1, u2, u3] (:data:`~gyrowheel.model.STATE_NAMES`).
+
+Rows are the paper's state [q1, q2, q3, q4, q5, q7, u1, u2, u3] (:data:`~gyrowheel.models.gyrover.STATE_NAMES`).
 """
 
 from __future__ import annotations
@@ -22,15 +22,11 @@ from typing import Callable
 import numpy as np
 
 from .contract import Segment, Stepper
-from .model.kinematics import coordinate_rates
-from .model.packed import DOMAIN_Q2
 from .trajectory import Stop
 
 __all__ = ["run", "RunResult", "sample_times", "hermite", "end_row", "stop_message", "MAX_SAMPLES",
            "SampleGridError", "check_samples", "STIFF_STEP_S", "ADVANCE_STEPS", "csv_bytes"]
 
-N_ROW = 9
-I_Q1, I_Q2, I_Q7, I_U1, I_U2, I_U3 = 0, 1, 5, 6, 7, 8
 # the sample grid is refused beyond this many rows (the default of --max-samples): a row is
 # ~20 columns of ~24 characters of CSV, so 2e6 rows is about 1 GB of output
 MAX_SAMPLES = 2_000_000
@@ -104,45 +100,39 @@ def _size(b: float) -> str:
     return f"{b:.0f} B"
 
 
-def stop_message(reason: str, t: float, fall_deg: float | None = None, detail: str = "") -> str:
-    """The one wording of each stop, for every engine."""
-    if reason == "fall":
-        return f"the robot fell: |q2| reached {fall_deg:g} deg at t = {t:.6g} s"
-    if reason == "domain" and not detail:
-        return f"left the model's domain (cos q2 -> 0) at t = {t:.6g} s"
-    if reason == "budget":
-        return f"stopped at t = {t:.6g} s: {detail}"
+def stop_message(reason: str, t: float, detail: str = "") -> str:
+    """The one wording of the stops that are not a model's events (budget, error), for every engine."""
     return f"stopped at t = {t:.6g} s: {detail}"
 
 
-def rates(x: np.ndarray, Rw: float) -> np.ndarray:
-    """d/dt of the rows' coordinates q1..q5 under rolling (model.kinematics.coordinate_rates);
-    q7 and the speeds get 0 (they are interpolated linearly)."""
-    x = np.atleast_2d(x)
-    d = np.zeros_like(x)
-    d[:, :5] = coordinate_rates(x[:, I_Q1], x[:, I_Q2], x[:, I_U1], x[:, I_U2], x[:, I_U3], Rw)
-    return d
+def rates(x: np.ndarray, scenario) -> np.ndarray:
+    """d/dt of the rows' coordinates from the model's kinematics (``ModelSpec.coordinate_rates``);
+    the columns not in ``ModelSpec.hermite`` get 0 (they are interpolated linearly)."""
+    return scenario.spec.rates(x, scenario)
 
 
-def hermite(ta: float, xa: np.ndarray, tb: float, xb: np.ndarray, t, Rw: float) -> np.ndarray:
-    """Rows at times ``t`` between two states: cubic Hermite in q1..q5 (rates from the
-    kinematics), linear in q7 and the speeds."""
+def hermite(ta: float, xa: np.ndarray, tb: float, xb: np.ndarray, t, scenario) -> np.ndarray:
+    """Rows at times ``t`` between two states: cubic Hermite in the model's ``hermite`` columns
+    (rates from its kinematics), linear in the others (prescribed coordinates, speeds)."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
     h = tb - ta
     s = ((t - ta) / h)[:, None] if h > 0 else np.zeros((t.size, 1))
     lin = (1 - s) * xa[None, :] + s * xb[None, :]
     if h <= 0:
         return lin
-    da, db = rates(xa, Rw)[0], rates(xb, Rw)[0]
+    cols = list(scenario.spec.hermite)
+    if not cols:
+        return lin
+    da, db = rates(xa, scenario)[0], rates(xb, scenario)[0]
     h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
     h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
     cub = h00 * xa + h10 * h * da + h01 * xb + h11 * h * db
     out = lin.copy()
-    out[:, :5] = cub[:, :5]
+    out[:, cols] = cub[:, cols]
     return out
 
 
-def end_row(t, x, extra, t_target: float, last, Rw: float):
+def end_row(t, x, extra, t_target: float, last, scenario):
     """For a fixed-step engine whose last row lies past ``t_target`` (the end off its step grid):
     the rows with that last row replaced by the Hermite row at ``t_target`` (diagnostics
     linearly). ``last`` = (t, row, extra) of the row before these when there is only one."""
@@ -151,7 +141,7 @@ def end_row(t, x, extra, t_target: float, last, Rw: float):
     else:
         ta, xa, ea = last
     s = (t_target - ta) / (t[-1] - ta)
-    xe = hermite(ta, xa, t[-1], x[-1], t_target, Rw)[0]
+    xe = hermite(ta, xa, t[-1], x[-1], t_target, scenario)[0]
     t, x = t.copy(), x.copy()
     t[-1], x[-1] = t_target, xe
     extra = {key: v.copy() for key, v in extra.items()}
@@ -163,15 +153,15 @@ def end_row(t, x, extra, t_target: float, last, Rw: float):
 class _Interp:
     """Interpolation inside one segment: the engine's dense output where it covers, else Hermite."""
 
-    def __init__(self, T, X, seg: Segment, Rw: float):
-        self.T, self.X, self.seg, self.Rw = T, X, seg, Rw
+    def __init__(self, T, X, seg: Segment, scenario):
+        self.T, self.X, self.seg, self.scenario = T, X, seg, scenario
 
     def __call__(self, t: float, j: int) -> np.ndarray:
         """The state at t in [T[j-1], T[j]]."""
         sp = self.seg.dense_span
         if self.seg.dense is not None and sp is not None and sp[0] - 1e-15 <= self.T[j - 1] and self.T[j] <= sp[1] + 1e-15:
             return np.asarray(self.seg.dense(t), dtype=float)
-        return hermite(self.T[j - 1], self.X[j - 1], self.T[j], self.X[j], t, self.Rw)[0]
+        return hermite(self.T[j - 1], self.X[j - 1], self.T[j], self.X[j], t, self.scenario)[0]
 
 
 def _locate(f, a: float, b: float) -> float:
@@ -191,22 +181,23 @@ def _locate(f, a: float, b: float) -> float:
 class _Output:
     """The sample rows being filled, plus the stop row."""
 
-    def __init__(self, t_samples: np.ndarray):
+    def __init__(self, t_samples: np.ndarray, n_row: int):
         self.ts = t_samples
+        self.n_row = n_row
         n = t_samples.shape[0] + 1
         self.t = np.empty(n)
-        self.x = np.empty((n, N_ROW))
+        self.x = np.empty((n, n_row))
         self.extra: dict = {}
         self.k = 0  # next sample index
         self.n = 0  # rows written
 
     def put(self, t, x, extra: dict) -> None:
-        """Append rows: t (m,), x (m, 9), extra {name: (m,)} (or one row as scalars)."""
+        """Append rows: t (m,), x (m, n_row), extra {name: (m,)} (or one row as scalars)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         m = t.shape[0]
         i = self.n
         self.t[i:i + m] = t
-        self.x[i:i + m] = np.asarray(x, dtype=float).reshape(m, N_ROW)
+        self.x[i:i + m] = np.asarray(x, dtype=float).reshape(m, self.n_row)
         for key, v in extra.items():
             col = self.extra.get(key)
             if col is None:
@@ -237,11 +228,10 @@ def run(stepper: Stepper, scenario, t_samples: np.ndarray, *,
     gets one-line notices (the step size collapsed: the problem became stiff)."""
     t_samples = np.ascontiguousarray(t_samples, dtype=float)
     t_end = float(t_samples[-1])
-    fall_deg = float(scenario.events.fall_angle_deg)
-    fall = math.radians(fall_deg)
-    Rw = float(scenario.params.Rw)
+    spec = scenario.spec
+    events = _Events(spec, scenario)
     tol = 1e-10 * max(1.0, t_end)
-    out = _Output(t_samples)
+    out = _Output(t_samples, spec.n_state)
     wall0 = time.perf_counter()
     last_prog = wall0
 
@@ -265,8 +255,7 @@ def run(stepper: Stepper, scenario, t_samples: np.ndarray, *,
             if abs(ratio - round(ratio)) > 1e-6 * ratio:
                 raise ValueError(f"the controller period {period:g} s is not a multiple of the engine's "
                                  f"time step {stepper.dt:g} s")
-        T1eq, T2 = controller(0.0, x_prev.copy())
-        stepper.set_inputs(0.0, float(T1eq), float(T2))
+        stepper.set_inputs(0.0, *_values(controller(0.0, x_prev.copy())))
         next_tick = period
 
     chunk = stepper.chunk
@@ -279,9 +268,7 @@ def run(stepper: Stepper, scenario, t_samples: np.ndarray, *,
     if budgeted:
         if adaptive:  # a first advance of one sample interval (at most 1 ms, and at most ~PROBE_TURNS
             # turns of the fastest rate in the initial state) measures the step rate
-            ini = scenario.initial
-            rate = max(1.0, float(np.max(np.abs(x_prev[I_U1:]))), abs(float(ini.Omega)),
-                       math.sqrt(abs(float(scenario.params.g)) / Rw))
+            rate = spec.fastest_rate(scenario, x_prev)
             span_cap = min(float(t_samples[1]) if len(t_samples) > 1 else t_end, 1e-3, PROBE_TURNS / rate)
         else:
             span_cap = min(ADVANCE_STEPS, max_steps or ADVANCE_STEPS) * float(stepper.dt)
@@ -306,8 +293,8 @@ def run(stepper: Stepper, scenario, t_samples: np.ndarray, *,
         seg = stepper.advance(target, want)
         w_adv = time.perf_counter() - w_adv
         t_before = t_prev
-        stop, t_prev, x_prev, e_prev = _take(seg, out, t_prev, x_prev, e_prev, target, tol, fall, fall_deg,
-                                             Rw, t_samples)
+        stop, t_prev, x_prev, e_prev = _take(seg, out, t_prev, x_prev, e_prev, target, tol, events, scenario,
+                                             t_samples)
         steps_now = _steps(stepper)
         if steps_now is not None and steps_prev is not None and steps_now > steps_prev and t_prev > t_before:
             h_mean = (t_prev - t_before) / (steps_now - steps_prev)
@@ -348,8 +335,7 @@ def run(stepper: Stepper, scenario, t_samples: np.ndarray, *,
             _put_stop(out, t_prev, x_prev, e_prev, tol)
             break
         if controller is not None and t_prev >= next_tick - tol and t_prev < t_end - tol:
-            T1eq, T2 = controller(t_prev, x_prev.copy())
-            stepper.set_inputs(t_prev, float(T1eq), float(T2))
+            stepper.set_inputs(t_prev, *_values(controller(t_prev, x_prev.copy())))
             i_tick += 1
             next_tick = i_tick * period
     if stop is None:
@@ -359,8 +345,35 @@ def run(stepper: Stepper, scenario, t_samples: np.ndarray, *,
     n = out.n
     x = out.x[:n]
     extra = {k: v[:n] for k, v in out.extra.items()}
-    return RunResult(t=out.t[:n].copy(), q=x[:, :6].copy(), u=x[:, 6:].copy(), stop=stop, extra=extra,
+    return RunResult(t=out.t[:n].copy(), q=x[:, :spec.nq].copy(), u=x[:, spec.nq:].copy(), stop=stop, extra=extra,
                      stats=stepper.stats(), notices=notices)
+
+
+def _values(v) -> tuple:
+    """A controller's output as floats (one per model input)."""
+    return tuple(float(a) for a in np.atleast_1d(np.asarray(v, dtype=float)))
+
+
+class _Events:
+    """The model's stop events on a scenario: column indices, limits (in the column's unit) and
+    messages (``ModelSpec.events``)."""
+
+    def __init__(self, spec, scenario):
+        self.items = [(ev, spec.index(ev.column), float(ev.limit(scenario))) for ev in spec.events]
+
+    def first_over(self, X: np.ndarray, n: int):
+        """(row j >= 1, event, column, limit) of the first row in X[1:n] past any event's limit
+        (the event reached first at that row wins, in declaration order), or None."""
+        if not self.items or n <= 1:
+            return None
+        best = None
+        for ev, col, lim in self.items:
+            over = np.abs(X[1:n, col]) >= lim
+            if over.any():
+                j = int(np.argmax(over)) + 1
+                if best is None or j < best[0]:
+                    best = (j, ev, col, lim)
+        return best
 
 
 def _steps(stepper) -> int | None:
@@ -375,10 +388,10 @@ def _put_stop(out: _Output, t: float, x: np.ndarray, e: dict, tol: float) -> Non
         out.put(t, x, e)
 
 
-def _take(seg: Segment, out: _Output, t_prev, x_prev, e_prev, target, tol, fall, fall_deg, Rw, t_samples):
+def _take(seg: Segment, out: _Output, t_prev, x_prev, e_prev, target, tol, events: _Events, scenario, t_samples):
     """Fold one segment into the output; returns (stop or None, t, x, extra) of the last state."""
     st = np.asarray(seg.t, dtype=float).reshape(-1)
-    sx = np.asarray(seg.x, dtype=float).reshape(-1, N_ROW)
+    sx = np.asarray(seg.x, dtype=float).reshape(-1, out.n_row)
     T = np.concatenate([[t_prev], st])
     X = np.vstack([x_prev[None, :], sx])
     E = {k: np.concatenate([[e_prev.get(k, np.nan)], np.asarray(v, dtype=float).reshape(-1)])
@@ -392,19 +405,16 @@ def _take(seg: Segment, out: _Output, t_prev, x_prev, e_prev, target, tol, fall,
         stop = Stop("domain", float(T[n - 1]), stop_message(
             "domain", float(T[n - 1]), detail="the engine's state became non-finite"))
     # the first row past a stop-event margin
-    a = np.abs(X[1:n, I_Q2])
-    over = (a >= fall) | (a >= DOMAIN_Q2)
-    interp = _Interp(T, X, seg, Rw)
+    hit = events.first_over(X, n)
+    interp = _Interp(T, X, seg, scenario)
     t_stop = None
-    if over.any():
-        j = int(np.argmax(over)) + 1
-        lim = fall if abs(X[j, I_Q2]) >= fall else DOMAIN_Q2
-        if abs(X[j - 1, I_Q2]) >= lim:
+    if hit is not None:
+        j, ev, col, lim = hit
+        if abs(X[j - 1, col]) >= lim:
             t_ev = float(T[j - 1])
         else:
-            t_ev = _locate(lambda tt: lim - abs(interp(tt, j)[I_Q2]), float(T[j - 1]), float(T[j]))
-        reason = "fall" if lim == fall else "domain"
-        stop = Stop(reason, t_ev, stop_message(reason, t_ev, fall_deg))
+            t_ev = _locate(lambda tt: lim - abs(interp(tt, j)[col]), float(T[j - 1]), float(T[j]))
+        stop = Stop(ev.reason, t_ev, ev.message(math.degrees(lim), t_ev))
         t_stop, n = t_ev, j + 1
     elif stop is None and seg.failure is not None:
         reason, msg = seg.failure

@@ -1,9 +1,11 @@
-"""The one Trajectory type: every engine's result, in the paper's coordinates.
+"""The one Trajectory type: every engine's result, in the model's coordinates.
 
-Columns (SI, radians): ``t, q1, q2, q3, q4, q5, q7, u1, u2, u3`` and then named diagnostics
-(``energy`` T + V and ``jacobi`` h in J; for engines also ``slip`` m/s, ``penetration`` m,
-constraint residuals, ...). ``meta`` carries the provenance: engine and version, settings,
-scenario, stop reason, timing, commit and machine.
+Columns (SI, radians): ``t``, the model's coordinates and speeds (``ModelSpec.state``; the
+robot's: ``q1, q2, q3, q4, q5, q7, u1, u2, u3``) and then named diagnostics (the model's
+invariants, for the robot ``energy`` T + V and ``jacobi`` h in J; for engines also ``slip``
+m/s, ``penetration`` m, constraint residuals, ...). ``meta`` carries the provenance: model,
+engine and version, settings, scenario, stop reason, timing, commit and machine, and the state
+column names (``meta["state"]``).
 
 CSV layout: the first line is ``# gyrowheel-trajectory <json meta>``, the second the column
 names, then one row per sample. Read it back with :meth:`Trajectory.read_csv`, or with
@@ -26,7 +28,10 @@ import numpy as np
 __all__ = ["Trajectory", "STATE_COLUMNS", "write_atomic", "Stop", "OutputPathError", "check_parent",
            "file_mode"]
 
-STATE_COLUMNS = ("t", "q1", "q2", "q3", "q4", "q5", "q7", "u1", "u2", "u3")
+# files and code written before the model axis carry no state names: they are the robot's
+# (model "gyrover"); every Trajectory since names its state in meta["state"]
+LEGACY_STATE = (("q1", "q2", "q3", "q4", "q5", "q7"), ("u1", "u2", "u3"))
+STATE_COLUMNS = ("t",) + LEGACY_STATE[0] + LEGACY_STATE[1]  # the legacy layout (gyrover's)
 MAGIC = "# gyrowheel-trajectory "
 
 
@@ -47,15 +52,23 @@ class Stop:
 @dataclass
 class Trajectory:
     t: np.ndarray  # (N,) s
-    q: np.ndarray  # (N, 6): q1, q2, q3, q4, q5, q7
-    u: np.ndarray  # (N, 3): u1, u2, u3
+    q: np.ndarray  # (N, nq): the model's coordinates (``coordinates``)
+    u: np.ndarray  # (N, nu): the model's speeds (``speeds``)
     extra: dict = field(default_factory=dict)  # name -> (N,) array
     meta: dict = field(default_factory=dict)
+    coordinates: tuple | None = None  # names of q's columns (default: meta["state"], else the legacy robot's)
+    speeds: tuple | None = None  # names of u's columns
 
     def __post_init__(self):
+        st = self.meta.get("state") if isinstance(self.meta, dict) else None
+        if self.coordinates is None:
+            self.coordinates = tuple(st["coordinates"]) if isinstance(st, dict) and "coordinates" in st else LEGACY_STATE[0]
+        if self.speeds is None:
+            self.speeds = tuple(st["speeds"]) if isinstance(st, dict) and "speeds" in st else LEGACY_STATE[1]
+        self.coordinates, self.speeds = tuple(self.coordinates), tuple(self.speeds)
         self.t = np.asarray(self.t, dtype=float)
-        self.q = np.asarray(self.q, dtype=float).reshape(-1, 6)
-        self.u = np.asarray(self.u, dtype=float).reshape(-1, 3)
+        self.q = np.asarray(self.q, dtype=float).reshape(-1, len(self.coordinates))
+        self.u = np.asarray(self.u, dtype=float).reshape(-1, len(self.speeds))
         n = self.t.shape[0]
         if self.q.shape[0] != n or self.u.shape[0] != n:
             raise ValueError("Trajectory: t, q and u must have the same number of rows")
@@ -64,18 +77,30 @@ class Trajectory:
             if v.shape != (n,):
                 raise ValueError(f"Trajectory: extra column {k!r} must have shape ({n},)")
             self.extra[k] = v
+        self._index = {c: (0, i) for i, c in enumerate(self.coordinates)}
+        self._index.update({c: (1, i) for i, c in enumerate(self.speeds)})
 
     # access by name --------------------------------------------------------------------
     @property
+    def state_columns(self) -> tuple:
+        """``t``, the coordinates and the speeds."""
+        return ("t",) + self.coordinates + self.speeds
+
+    @property
     def columns(self) -> tuple:
-        return STATE_COLUMNS + tuple(self.extra)
+        return self.state_columns + tuple(self.extra)
+
+    @property
+    def model(self) -> str | None:
+        """The model's name (meta["model"]; files from before the model axis: None)."""
+        return self.meta.get("model")
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "t":
             return self.t
-        if name in STATE_COLUMNS:
-            i = STATE_COLUMNS.index(name)
-            return self.q[:, i - 1] if i <= 6 else self.u[:, i - 7]
+        w = self._index.get(name)
+        if w is not None:
+            return self.q[:, w[1]] if w[0] == 0 else self.u[:, w[1]]
         if name in self.extra:
             return self.extra[name]
         raise KeyError(f"no column {name!r}; columns: {', '.join(self.columns)}")
@@ -116,7 +141,9 @@ class Trajectory:
     # CSV ----------------------------------------------------------------------------------
     def to_csv_text(self) -> str:
         buf = io.StringIO()
-        buf.write(MAGIC + json.dumps(_jsonable(self.meta), sort_keys=True) + "\n")
+        meta = dict(self.meta)
+        meta["state"] = {"coordinates": list(self.coordinates), "speeds": list(self.speeds)}
+        buf.write(MAGIC + json.dumps(_jsonable(meta), sort_keys=True) + "\n")
         buf.write(",".join(self.columns) + "\n")
         np.savetxt(buf, self.table(), delimiter=",", fmt="%.17g")
         return buf.getvalue()
@@ -134,12 +161,19 @@ class Trajectory:
             meta = json.loads(first[len(MAGIC):])
             names = fh.readline().strip().split(",")
             data = np.loadtxt(fh, delimiter=",", ndmin=2)
-        if tuple(names[:10]) != STATE_COLUMNS:
-            raise ValueError(f"{path}: the columns must start with {','.join(STATE_COLUMNS)}")
+        st = meta.get("state") if isinstance(meta, dict) else None
+        coords, speeds = ((tuple(st["coordinates"]), tuple(st["speeds"]))
+                          if isinstance(st, dict) and "coordinates" in st and "speeds" in st else LEGACY_STATE)
+        head = ("t",) + coords + speeds
+        k = len(head)
+        if tuple(names[:k]) != head:
+            raise ValueError(f"{path}: the columns must start with {','.join(head)}")
         if data.shape[0] == 0:
             data = np.zeros((0, len(names)))
-        extra = {n: data[:, i] for i, n in enumerate(names) if i >= 10}
-        return cls(t=data[:, 0], q=data[:, 1:7], u=data[:, 7:10], extra=extra, meta=meta)
+        nq = len(coords)
+        extra = {n: data[:, i] for i, n in enumerate(names) if i >= k}
+        return cls(t=data[:, 0], q=data[:, 1:1 + nq], u=data[:, 1 + nq:k], extra=extra, meta=meta,
+                   coordinates=coords, speeds=speeds)
 
 
 def _jsonable(x):

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gyrowheel.model.dynamics import rhs_py
-from gyrowheel.model.packed import pack
+from gyrowheel.models.gyrover.dynamics import rhs_py
+from gyrowheel.models.gyrover.packed import pack
 from gyrowheel.scenarios import from_dict
 
 CASES = [

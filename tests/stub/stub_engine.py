@@ -1,15 +1,16 @@
 """A minimal engine written by following docs/engine_contract.md's checklist, for the contract test.
 
-It integrates the model's own equations (gyrowheel.model.dynamics) with classical RK4 at a
+It integrates the model's own equations (gyrowheel.models.gyrover.dynamics) with classical RK4 at a
 fixed step: an honest, tiny engine, so the shared contract test can show that adding an engine
 takes exactly the checklist (this module + one registry line).
 """
 
 import numpy as np
 
-from gyrowheel.contract import FEATURES, EngineSpec, Segment
-from gyrowheel.model.dynamics import rhs_py
-from gyrowheel.model.packed import hold_inputs, inputs_at, pack
+from gyrowheel.contract import EngineSpec, Segment
+from gyrowheel.models.gyrover.scenario import FEATURES
+from gyrowheel.models.gyrover.dynamics import rhs_py
+from gyrowheel.models.gyrover.packed import hold_inputs, inputs_at, pack
 from gyrowheel.settings import Setting
 
 

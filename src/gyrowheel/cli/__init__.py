@@ -33,7 +33,7 @@ def build_parser() -> Parser:
 
 def main(argv=None) -> int:
     from ..contract import EngineError, EngineUnavailable
-    from ..model import ParamsError
+    from ..models.gyrover import ParamsError
     from ..runloop import SampleGridError
     from ..scenarios import ScenarioError
     from ..settings import SettingsError

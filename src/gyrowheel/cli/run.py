@@ -12,17 +12,24 @@ __all__ = ["add_commands"]
 
 
 def cmd_scenarios(args) -> int:
-    from ..scenarios import builtin, builtin_names
+    from .. import models
+    from ..scenarios import builtin, builtin_models
 
-    for n in builtin_names():
+    if args.model is not None and args.model not in models.MODELS:
+        raise CLIError(f"--model: unknown model {args.model!r}; known: {', '.join(models.names())}")
+    owners = builtin_models()
+    print(f"{'scenario':24s} {'model':10s} {'duration':>8s}  description")
+    for n, m in owners.items():
+        if args.model is not None and m != args.model:
+            continue
         s = builtin(n)
-        print(f"{n:24s} {s.duration:6.3g} s  {s.description}")
+        print(f"{n:24s} {m:10s} {s.duration:6.3g} s  {s.description}")
     return 0
 
 
 def cmd_engines(args) -> int:
     from .. import engines
-    from ..contract import FEATURES
+    from ..harness.capabilities import FEATURES
     from ..harness import capabilities
     from ..settings import format_value
 
@@ -39,6 +46,14 @@ def cmd_engines(args) -> int:
                   f"; not: {', '.join(f for f in FEATURES if f not in sp.supports) or 'none'}")
             for k, s in sp.settings.items():
                 print(f"    {k:24s} default {format_value(s.default):12s} {s.help}")
+    from .. import models
+
+    names = list(engines.ENGINES)
+    print("\nbenchmark models each engine builds (x; docs/model_contract.md):")
+    w = max(len(m) for m in models.names())
+    print(" " * w + "  " + "  ".join(f"{n:>9s}" for n in names))
+    for m in models.names():
+        print(f"{m:{w}s}  " + "  ".join(f"{'x' if m in engines.spec(n).models else '-':>9s}" for n in names))
     print("\nscenario features each engine runs (x; docs/capabilities.md):")
     print(capabilities.text_table())
     return 0
@@ -111,7 +126,7 @@ def _is_repo(root: Path) -> bool:
 
 def cmd_models(args) -> int:
     from ..harness import model_files
-    from ..model import PAPER
+    from ..models.gyrover import PAPER
     from ..trajectory import write_atomic
 
     root = Path(args.root)
@@ -181,7 +196,9 @@ def add_commands(sub) -> None:
     from .. import engines
 
     names = ", ".join(engines.ENGINES)
-    p = sub.add_parser("scenarios", help="list the built-in scenarios", description="List the built-in scenarios.")
+    p = sub.add_parser("scenarios", help="list the built-in scenarios",
+                       description="List the built-in scenarios with their model (gyrowheel.models).")
+    p.add_argument("--model", default=None, help="only this model's scenarios (e.g. gyrover)")
     p.set_defaults(func=cmd_scenarios)
 
     p = sub.add_parser("engines", help="list the engines and whether they are installed",
@@ -218,7 +235,7 @@ def add_commands(sub) -> None:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("codegen", help="regenerate the compiled Kane equations from the derivation",
-                       description="Derive the equations with sympy and rewrite gyrowheel/model/equations.py "
+                       description="Derive the equations with sympy and rewrite gyrowheel/models/gyrover/equations.py "
                        "(needs the derive extra).")
     p.add_argument("--check", action="store_true", help="only compare; exit 1 if they differ")
     p.set_defaults(func=cmd_codegen)
@@ -233,5 +250,5 @@ def add_commands(sub) -> None:
     p.add_argument("--parents", action="store_true", help="create --out's missing parent folders")
     p.add_argument("--root", default=".", help="repository root, written without --out (default: the current directory)")
     p.add_argument("--check", action="store_true", help="only compare; exit 1 if a file differs")
-    p.add_argument("--only", action="append", metavar="PATH", help="only this file (repeatable), e.g. models/mjcf/scene.xml")
+    p.add_argument("--only", action="append", metavar="PATH", help="only this file (repeatable), e.g. models/gyrover/mjcf/scene.xml")
     p.set_defaults(func=cmd_models)

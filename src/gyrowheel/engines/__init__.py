@@ -18,7 +18,6 @@ import time
 from typing import Callable
 
 from ..contract import EngineError, EngineSpec, EngineUnavailable
-from ..model.energies import energies
 from ..provenance import provenance
 from ..runloop import MAX_SAMPLES, RunResult, run, sample_times
 from ..settings import SettingsError
@@ -102,7 +101,7 @@ def simulate(name: str, scenario, settings: dict | None = None, *, duration: flo
     t_samples = sample_times(scenario.duration, sample,
                              max_samples if max_samples is not None else bud.get("max_samples", MAX_SAMPLES))
     if controller is None and getattr(scenario, "controller", None) is not None:
-        controller = scenario.controller.build()  # the scenario's [controller] (scenarios/controller.py)
+        controller = scenario.controller.build()  # the scenario's [controller] (models/gyrover/controller.py)
     if hasattr(controller, "reset"):
         controller.reset()  # one controller object: the same ticks from the same state in every engine
     t0 = time.perf_counter()
@@ -113,23 +112,27 @@ def simulate(name: str, scenario, settings: dict | None = None, *, duration: flo
                          notice=None if notice is None else (lambda m: notice(f"{name}: {m}")))
     t2 = time.perf_counter()
     extra = dict(res.extra)
-    # a free rotor reports its spin rate (column q8dot); the energies then use it (a held rotor
-    # is held at the scenario's Omega by definition of the Jacobi integral)
+    # the model's invariant columns; a free rotor reports its spin rate (column q8dot) and the
+    # energies then use it (a held rotor is held at the scenario's Omega by definition of the
+    # Jacobi integral)
+    model = scenario.spec
     free = sp.free_rotor(stepper.settings)
-    E, H = energies(scenario, res.t, res.q, res.u, extra.get("q8dot") if free else None)
-    extra.setdefault("energy", E)
-    extra.setdefault("jacobi", H)
+    if model.invariants is not None:
+        for k, v in model.invariants(scenario, res.t, res.q, res.u, extra.get("q8dot") if free else None).items():
+            extra.setdefault(k, v)
     if hasattr(controller, "columns_at"):  # what the controller applied, held between its ticks
         extra.update(controller.columns_at(res.t))
     sim_s = float(res.t[-1]) if len(res.t) else 0.0
     meta = {
+        "model": model.name,
+        "state": {"coordinates": list(model.coordinates), "speeds": list(model.speeds)},
         "engine": name,
         "engine_versions": versions,
         "settings": dict(stepper.settings),
         "scenario": scenario.to_dict(),
         "sample": sample,
         "stop": res.stop.as_dict(),
-        "invariant": "energy" if free else "jacobi",
+        "invariant": _invariant(model, free),
         "timing": {
             "setup_s": t1 - t0,
             "run_s": t2 - t1,
@@ -143,4 +146,14 @@ def simulate(name: str, scenario, settings: dict | None = None, *, duration: flo
     }
     if hasattr(controller, "spec"):
         meta["controller"] = controller.spec.describe()
-    return Trajectory(t=res.t, q=res.q, u=res.u, extra=extra, meta=meta)
+    return Trajectory(t=res.t, q=res.q, u=res.u, extra=extra, meta=meta, coordinates=model.coordinates,
+                      speeds=model.speeds)
+
+
+def _invariant(model, free: bool) -> str | None:
+    """The invariant column the run keeps: the model's first (its conserved quantity with the
+    inputs held), or ``energy`` when the engine left the rotor free."""
+    names = list(model.invariant_names)
+    if free and "energy" in names:
+        return "energy"
+    return names[0] if names else None

@@ -1,6 +1,6 @@
 """The robot in motion from stored trajectories: the wheel, the gyro and the contact path.
 
-Geometry comes from the paper's coordinates through :mod:`gyrowheel.model.kinematics` alone
+Geometry comes from the paper's coordinates through :mod:`gyrowheel.models.gyrover.kinematics` alone
 (no engine runs): the wheel is the circle of radius Rw about C* in the plane of c1, c2 with two
 spokes along c1 and c2 (they show the spin q3), the gyro the circle of radius Rg about C* in
 the plane of f1, f2 with its spin axis f3 (it shows the tilt q7), the contact path the trace of
@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model import kinematics as kin
-from ..model.params import PAPER, Params
+from ..models.gyrover import kinematics as kin
+from ..models.gyrover.params import PAPER, Params
 
 __all__ = ["Pose", "poses", "frame_times", "animate", "pick_renderer", "gl_available", "FORMATS",
            "AnimationError", "COLOURS", "floor_xml", "add_robot_geoms", "params_of"]

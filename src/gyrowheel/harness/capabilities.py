@@ -1,7 +1,7 @@
 """Which engine runs which scenario feature: the table, built from the engines' declarations.
 
 Each engine declares the scenario features it runs in ``EngineSpec.supports`` (a subset of
-``contract.FEATURES``); ``EngineSpec.make`` refuses the others. This module turns those
+the models' ``ModelSpec.feature_names``); ``EngineSpec.make`` refuses the others. This module turns those
 declarations into the capability table (``gyrowheel engines``, docs/capabilities.md, written
 by :func:`markdown` and checked for drift by tests/test_api.py) and checks a whole
 comparison before any engine runs (:func:`preflight`). No engine package is imported.
@@ -9,26 +9,34 @@ comparison before any engine runs (:func:`preflight`). No engine package is impo
 
 from __future__ import annotations
 
-from .. import engines
-from ..contract import FEATURES, EngineError, scenario_features
+from .. import engines, models
+from ..contract import EngineError, scenario_features
 
 __all__ = ["FEATURES", "FEATURE_HELP", "table", "supporting", "unsupported", "preflight", "text_table",
            "markdown", "DOC_PATH"]
 
 DOC_PATH = "docs/capabilities.md"
 
-# what each feature is in a scenario (docs/scenarios.md, docs/friction.md) or a setting
-FEATURE_HELP = {
-    "friction.bearing": "`[friction] model = \"bearing\"`: Coulomb torque mu (N m) in the drive bearing, "
-                        "wheel against carrier (docs/friction.md)",
-    "friction.rolling": "`[friction] model = \"rolling\"`: Coulomb rolling-resistance torque mu (N m) from "
-                        "the ground about the axle",
-    "friction.yaw_pitch": "`[friction] model = \"yaw_pitch\"`: viscous torques -mu_yaw q1dot about a_z and "
-                          "-mu_pitch u3 about the axle (N m s, Xu and Ou 2005)",
-    "inputs.T1eq": "`[inputs] T1eq`: a prescribed tilt rate of the gyro (rad/s; q7 moves)",
-    "inputs.T2": "`[inputs] T2`: a drive torque on the wheel (N m, reaction on the carrier)",
-    "rotor.free": "a setting that leaves the rotor's spin free (no motor holds Omega; T + V is the invariant)",
-}
+
+
+def _features() -> tuple:
+    """Every model's features, in registry order (``ModelSpec.feature_names``)."""
+    out = []
+    for m in models.names():
+        out += [f for f in models.get(m).feature_names if f not in out]
+    return tuple(out)
+
+
+def _help() -> dict:
+    out = {}
+    for m in models.names():
+        out.update(models.get(m).feature_help)
+    return out
+
+
+FEATURES = _features()
+# what each feature is in a scenario or a setting (each model's ModelSpec.feature_help)
+FEATURE_HELP = _help()
 
 
 def table() -> dict:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.control import Circle, Line, travel_angle
+from ..models.gyrover.control import Circle, Line, travel_angle
 from ..trajectory import Trajectory
 
 __all__ = ["metrics", "versus", "path_of", "plot_closed_loop", "table_rows", "markdown", "compare_metrics",

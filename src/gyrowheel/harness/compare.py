@@ -85,7 +85,8 @@ def run_compare(scenario, engine_names=None, *, duration: float | None = None,
                 quiet: bool = False) -> Comparison:
     """Run the reference and each engine; ``settings`` maps engine name -> its settings."""
     settings = settings or {}
-    engine_names = list(engine_names or eng.names())
+    # not named: every engine that builds the scenario's model
+    engine_names = list(engine_names or [n for n in eng.names() if scenario.model in eng.spec(n).models])
     for name in engine_names:
         if name not in eng.ENGINES:
             raise ValueError(f"unknown engine {name!r}; known: {', '.join(eng.ENGINES)}")
@@ -137,6 +138,18 @@ def _fmt(key: str, fmt: str, v) -> str:
     return fmt.format(v)
 
 
+def _role_metric(ref, role: str, fn):
+    """``fn(t, column)`` on the reference's column of ``role``; NaN where the model has none."""
+    col = ref_spec(ref).role(role)
+    return fn(ref.t, ref[col]) if col else math.nan
+
+
+def ref_spec(ref):
+    from .. import models
+
+    return models.get(ref.meta.get("model") or models.DEFAULT)
+
+
 def to_doc(cmp: Comparison) -> dict:
     """The stored form of a comparison (compare.json), from which every table and plot is made."""
     return {
@@ -144,9 +157,9 @@ def to_doc(cmp: Comparison) -> dict:
         "scenario": cmp.scenario.to_dict(),
         "reference": {"engine": "kane", "settings": cmp.reference.meta["settings"],
                       "trajectory": "trajectories/reference.csv",
-                      "nutation_hz": mx.nutation_frequency(cmp.reference.t, cmp.reference["q2"]),
+                      "nutation_hz": _role_metric(cmp.reference, "lean", mx.nutation_frequency),
                       "nutation_hz_linearised": cmp.linear_nutation_hz,
-                      "turn_rate": mx.turn_rate(cmp.reference.t, cmp.reference["q1"]),
+                      "turn_rate": _role_metric(cmp.reference, "heading", mx.turn_rate),
                       "stop": cmp.reference.meta["stop"]},
         "engines": [
             {"engine": r.engine, "status": r.status, "message": r.message, "settings": r.settings,

@@ -1,7 +1,7 @@
 """The model files under models/, generated from one Params: collected from the engines' declarations.
 
 Each engine lists its files in ``EngineSpec.model_files`` (a path relative to the repository
-root -> the function that renders it from a :class:`~gyrowheel.model.Params`). ``gyrowheel
+root -> the function that renders it from a :class:`~gyrowheel.models.gyrover.Params`). ``gyrowheel
 models`` writes them; tests/test_trajectory.py fails when a committed file differs from what
 the current parameters generate.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from .. import engines
 from ..contract import load_ref
-from ..model.params import PAPER, Params
+from ..models.gyrover.params import PAPER, Params
 
 __all__ = ["paths", "available", "render", "PAPER"]
 

@@ -1,7 +1,7 @@
 """``gyrowheel modes``: the reference linearised about a steady motion, swept over one scenario
 key, and each engine's modes measured from small-perturbation runs about the same motion.
 
-Reference (exact): :func:`gyrowheel.model.linear.linearise` (the symbolic Jacobian) at the
+Reference (exact): :func:`gyrowheel.models.gyrover.linear.linearise` (the symbolic Jacobian) at the
 operating point ``upright`` (q2 = 0, u1 = u2 = 0 at the scenario's u3 and tilt) or ``steady``
 (the steady turn at the scenario's lean, as ``u2 = "steady"``); the eight eigenvalues, each
 named (four ignorable zero modes, two steady-family zero modes, the nutation or fall pair);
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.linear import linearise, operating_point, pair_square, reduced, spectrum
+from ..models.gyrover.linear import linearise, operating_point, pair_square, reduced, spectrum
 from ..provenance import provenance
 from ..scenarios import Scenario, from_dict
 from .spectra import fit_pair

@@ -25,8 +25,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import ScalarFormatter  # noqa: E402
 
-from ..model.kinematics import coordinate_rates  # noqa: E402
-from ..model.params import Params  # noqa: E402
+from ..models.gyrover.kinematics import coordinate_rates  # noqa: E402
+from ..models.gyrover.params import Params  # noqa: E402
 from ..trajectory import Trajectory  # noqa: E402
 
 __all__ = ["paper_figures", "is_disk", "qdot", "draw_series", "zoom_inset", "engine_style",
@@ -301,30 +301,31 @@ def paper_figures(traj: Trajectory, out_dir, prefix: str = "", reference: Trajec
     return paths
 
 
-def _contact_path(a, series) -> None:
-    """(q4, q5) paths with start and end markers and an inset zoom at the end, where the
+def _contact_path(a, series, cols=("q4", "q5"), labels=("q4 (along a_x) [m]", "q5 (along a_y) [m]")) -> None:
+    """Ground paths (the model's ``path`` columns; the robot's (q4, q5)) with start and end markers and an inset zoom at the end, where the
     paths part most; series: [(traj, style, label)]."""
+    X, Y = cols
     for i, (tr, st, lab) in enumerate(series):
         s = dict(st)
         mk = s.pop("marker", None)
         kw = dict(marker=mk, markevery=(i * 37 % 150 + 1, 150), ms=5, markerfacecolor="none") if mk else {}
-        a.plot(tr["q4"], tr["q5"], label=lab, **s, **kw)
+        a.plot(tr[X], tr[Y], label=lab, **s, **kw)
     tr0 = series[-1][0]
-    a.plot(tr0["q4"][:1], tr0["q5"][:1], "o", color="green", ms=9, zorder=6, label="start (t = 0)")
+    a.plot(tr0[X][:1], tr0[Y][:1], "o", color="green", ms=9, zorder=6, label="start (t = 0)")
     for tr, st, _ in series:
-        a.plot(tr["q4"][-1:], tr["q5"][-1:], "s", color=st.get("color", "red"), ms=8, zorder=6,
+        a.plot(tr[X][-1:], tr[Y][-1:], "s", color=st.get("color", "red"), ms=8, zorder=6,
                markerfacecolor="none", mew=2)
     a.plot([], [], "s", color="k", markerfacecolor="none", mew=2, label=f"end (t = {tr0.t[-1]:.3g} s), each run")
-    a.set_xlabel("q4 (along a_x) [m]")
-    a.set_ylabel("q5 (along a_y) [m]")
+    a.set_xlabel(labels[0])
+    a.set_ylabel(labels[1])
     a.set_aspect("equal", adjustable="datalim")
     a.grid(alpha=0.3)
     a.legend(loc="lower left", fontsize=7)
     # the inset: the last 3 % of the path of every run, around the ends
-    ends = np.array([[tr["q4"][-1], tr["q5"][-1]] for tr, _, _ in series])
+    ends = np.array([[tr[X][-1], tr[Y][-1]] for tr, _, _ in series])
     tr = series[-1][0]
     n = len(tr.t)
-    seg = np.hypot(np.diff(tr["q4"]), np.diff(tr["q5"])).sum()
+    seg = np.hypot(np.diff(tr[X]), np.diff(tr[Y])).sum()
     if n < 10 or seg <= 0:
         return
     spread = float(np.ptp(ends, axis=0).max()) if len(ends) > 1 else 0.0

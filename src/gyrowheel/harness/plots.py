@@ -25,13 +25,23 @@ def _engine_style(name: str) -> dict:
     return engine_style(name)
 
 
+def _roles(ref):
+    """The reference's model's (lean, heading, path) columns (None where it has none)."""
+    from .. import models
+
+    spec = models.get(ref.meta.get("model") or models.DEFAULT)
+    return spec.role("lean"), spec.role("heading"), spec.role("path")
+
+
 def plot_order(ref, trajs: dict) -> list:
     """Engines from the largest lean error to the smallest, so the most accurate are drawn last
     (on top) and a coarse engine never hides the others."""
+    lean = _roles(ref)[0] or (ref.coordinates[0] if ref.coordinates else None)
+
     def err(item):
         try:
-            return -float(np.nanmax(np.abs(mx.error_series(item[1], ref)["q2"])))
-        except ValueError:
+            return -float(np.nanmax(np.abs(mx.error_series(item[1], ref)[lean])))
+        except (ValueError, KeyError):
             return 0.0
     return sorted(trajs.items(), key=err)
 
@@ -62,30 +72,41 @@ def overlay_plots(ref, trajs: dict, out_dir, scenario: str) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     items = plot_order(ref, trajs)
+    lean, heading, path = _roles(ref)
+    angles = [(c, f"{role} {c} [deg]") for c, role in ((lean, "lean"), (heading, "heading")) if c]
 
-    fig, ax = plt.subplots(2, 1, figsize=(11, 8), sharex=True)
-    _time_panel(ax[0], ref, items, "q2", np.degrees, "lean q2 [deg]")
-    _time_panel(ax[1], ref, items, "q1", np.degrees, "heading q1 [deg]")
-    ax[1].set_xlabel("time t [s]")
-    fig.suptitle(f"{scenario}: lean and heading, every engine on the reference (grey)")
-    paths.append(_save(fig, out / "overlay_lean_heading.png"))
+    if angles:
+        fig, ax = plt.subplots(len(angles), 1, figsize=(11, 4 * len(angles)), sharex=True, squeeze=False)
+        ax = ax[:, 0]
+        for a, (c, lab) in zip(ax, angles):
+            _time_panel(a, ref, items, c, np.degrees, lab)
+        ax[-1].set_xlabel("time t [s]")
+        fig.suptitle(f"{scenario}: {' and '.join(lab.split()[0] for _, lab in angles)}, every engine on the "
+                     "reference (grey)")
+        paths.append(_save(fig, out / "overlay_lean_heading.png"))
 
-    fig, a = plt.subplots(figsize=(8, 8))
-    _contact_path(a, [(ref, dict(REFERENCE_STYLE), REF_LABEL)] + [(tr, _engine_style(n), n) for n, tr in items])
-    a.set_title(f"{scenario}: contact path (q4, q5), every engine on the reference (grey)")
-    paths.append(_save(fig, out / "overlay_contact_path.png"))
+    if path:
+        fig, a = plt.subplots(figsize=(8, 8))
+        _contact_path(a, [(ref, dict(REFERENCE_STYLE), REF_LABEL)] + [(tr, _engine_style(n), n) for n, tr in items],
+                      cols=path, labels=(f"{path[0]} (along a_x) [m]", f"{path[1]} (along a_y) [m]"))
+        a.set_title(f"{scenario}: contact path ({path[0]}, {path[1]}), every engine on the reference (grey)")
+        paths.append(_save(fig, out / "overlay_contact_path.png"))
 
-    fig, ax = plt.subplots(3, 1, figsize=(11, 10), sharex=True)
+    panels = [(c, f"|{role} error| [rad]") for c, role in ((lean, "lean"), (heading, "heading")) if c]
+    if path:
+        panels.append(("path", "contact path error [m]"))
+    fig, ax = plt.subplots(max(1, len(panels)), 1, figsize=(11, 10 if len(panels) == 3 else 3.5 * max(1, len(panels))),
+                           sharex=True, squeeze=False)
+    ax = ax[:, 0]
     floor = 1e-17
     for i, (name, tr) in enumerate(items):
         es = mx.error_series(tr, ref)
         st = _engine_style(name)
-        for a, y in zip(ax, (np.abs(es["q2"]), np.abs(es["q1"]), es["path"])):
-            draw_series(a, es["t"], y + floor, st, name, log=True, markers=12, marker_offset=i)
-    ax[0].set_ylabel("|lean error| [rad]")
-    ax[1].set_ylabel("|heading error| [rad]")
-    ax[2].set_ylabel("contact path error [m]")
-    ax[2].set_xlabel("time t [s]")
+        for a, (c, _) in zip(ax, panels):
+            draw_series(a, es["t"], np.abs(es[c]) + floor, st, name, log=True, markers=12, marker_offset=i)
+    for a, (_, lab) in zip(ax, panels):
+        a.set_ylabel(lab)
+    ax[-1].set_xlabel("time t [s]")
     for a in ax:
         a.grid(alpha=0.3, which="both")
         if trajs:

@@ -15,6 +15,7 @@ import math
 from importlib import resources
 from pathlib import Path
 
+from .. import models
 from ..trajectory import Trajectory, write_atomic
 from . import bench as bn
 from . import verdict as vd
@@ -217,9 +218,11 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
                          ", ".join(f"[fig{q.stem.split('_fig', 1)[1]}]({_rel(q, out)})" for q in pf)])
         blocks.append(("table", ["file", "engine", "scenario", "stop", "figures"], rows))
 
-    text = resources.files("gyrowheel.kane").joinpath("derivation.md").read_text()
-    appendix += [("h", 2, "Appendix B: the derivation"),
-                 ("md", "\n".join(line if not line.startswith("#") else "##" + line for line in text.splitlines()))]
+    docs = [(m, models.get(m)) for m in models.names() if models.get(m).derivation]
+    for m, spec in docs:
+        text = resources.files(spec.scenarios_package).joinpath(spec.derivation).read_text()
+        appendix += [("h", 2, "Appendix B: the derivation" + (f" ({m})" if len(docs) > 1 else "")),
+                     ("md", "\n".join(line if not line.startswith("#") else "##" + line for line in text.splitlines()))]
     return blocks, appendix, verdicts
 
 

@@ -2,8 +2,8 @@
 
 ``derive()`` gives the symbolic Mtilde, Ntilde, Gtilde, Etilde, S(q), energy and Jacobi integral
 (needs sympy, the ``derive`` extra; ~10 s); ``codegen`` prints them into the committed
-``gyrowheel.model.equations``; ``integrator`` and ``sim`` integrate them; ``engine`` declares
-the reference as the engine ``kane``. The numbers of Eq. 19 are in ``gyrowheel.model.eq19``.
+``gyrowheel.models.gyrover.equations``; ``integrator`` and ``sim`` integrate them; ``engine`` declares
+the reference as the engine ``kane``. The numbers of Eq. 19 are in ``gyrowheel.models.gyrover.eq19``.
 """
 
 __all__ = ["derive"]
@@ -11,6 +11,6 @@ __all__ = ["derive"]
 
 def derive():
     """The symbolic derivation (imports sympy; cached per process)."""
-    from .derive import derive as _derive
+    from ..models.gyrover.derive import derive as _derive
 
     return _derive()

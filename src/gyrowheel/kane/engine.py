@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..contract import FEATURES, EngineSpec, SettingsError
+from ..contract import EngineSpec, SettingsError, load_ref
 from ..settings import Setting
 
 __all__ = ["ENGINE", "SETTINGS", "REFERENCE_SETTINGS"]
@@ -25,11 +25,23 @@ REFERENCE_SETTINGS = {"rtol": 1e-12, "atol": 1e-12}
 
 
 def build(scenario, settings: dict):
-    from .sim import KaneStepper
-
+    """The scenario's model's reference stepper (``ModelSpec.reference``)."""
     if settings["method"] != "dop853" and settings["h"] is None:
         raise SettingsError(f"engine 'kane': method {settings['method']!r} needs the fixed step h")
-    return KaneStepper(scenario, settings)
+    return load_ref(scenario.spec.reference)(scenario, settings)
+
+
+def _supports() -> frozenset:
+    """Every feature of every model, less the ones only a setting of another engine gives."""
+    from .. import models
+
+    return frozenset(f for m in models.names() for f in models.get(m).feature_names) - {"rotor.free"}
+
+
+def _models() -> tuple:
+    from .. import models
+
+    return tuple(m for m in models.names() if models.get(m).reference)
 
 
 ENGINE = EngineSpec(
@@ -43,6 +55,7 @@ ENGINE = EngineSpec(
     style={"color": "black", "linestyle": "-", "marker": "o", "zorder": 5},
     sweep=(("dop853", {}, "rtol", (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)),),
     shown=("method",),
-    supports=frozenset(FEATURES) - {"rotor.free"},
+    supports=_supports(),
+    models=_models(),
     reference=True,
 )

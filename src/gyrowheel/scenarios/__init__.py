@@ -1,11 +1,10 @@
-"""Scenarios as data: parameters, initial state, inputs, friction and stop events (TOML)."""
+"""Scenarios as data: a model, its parameters, initial state, inputs and stop events (TOML)."""
 
-from ..model.friction import Friction, FrictionError
-from .scenario import (Events, InitialState, Inputs, Scenario, ScenarioError, builtin,
-                       builtin_names, from_dict, load, load_file)
-from ..model.signals import Signal, SignalError
+from ..modelspec import ScenarioError
+from ..signals import Signal, SignalError
+from .scenario import Scenario, builtin, builtin_models, builtin_names, from_dict, load, load_file
 
 __all__ = [
-    "Scenario", "InitialState", "Inputs", "Events", "ScenarioError", "Friction", "FrictionError",
-    "Signal", "SignalError", "load", "load_file", "from_dict", "builtin", "builtin_names",
+    "Scenario", "ScenarioError", "Signal", "SignalError", "load", "load_file", "from_dict", "builtin",
+    "builtin_names", "builtin_models",
 ]

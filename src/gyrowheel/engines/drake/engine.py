@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from ...contract import EngineSpec, SettingsError
 from ...settings import Setting
-from .model import APPROXIMATIONS, CONTACT_MODELS, GEOMETRIES, SAP_FAMILY, model_options, motors
+from .gyrover.build import APPROXIMATIONS, CONTACT_MODELS, GEOMETRIES, SAP_FAMILY, model_options, motors
 
 __all__ = ["ENGINE", "SETTINGS", "model_options", "motors", "INTEGRATORS", "DOC"]
 
@@ -98,7 +98,7 @@ SETTINGS = {
 
 
 def build(scenario, settings: dict):
-    from .sim import DrakeStepper
+    from .gyrover.sim import DrakeStepper
 
     if settings["contact_model"] == "hydroelastic" and settings["hydroelastic_modulus"] <= 0:
         raise SettingsError("engine 'drake': contact_model = hydroelastic needs hydroelastic_modulus > 0 "
@@ -108,11 +108,11 @@ def build(scenario, settings: dict):
                             "lagged): Drake's PD-controlled actuators are discrete only, and TAMSI applies them "
                             f"explicitly, which blows up at these gains ({DOC}#motors)")
     if (motors(settings) == "armature" and settings["plant"] == "discrete"
-            and settings["approximation"] in SAP_FAMILY and scenario.has_rotor):
+            and settings["approximation"] in SAP_FAMILY and scenario.params.has_rotor):
         raise SettingsError(f"engine 'drake': motors = armature with approximation = {settings['approximation']} "
                             "freezes the robot (SAP's convergence test is relative to the generalized momentum, "
                             f"which the armature's dominates); use motors = pd ({DOC}#motors)")
-    if settings["plant"] == "continuous" and settings["integrator"] == "cenic" and scenario.has_rotor:
+    if settings["plant"] == "continuous" and settings["integrator"] == "cenic" and scenario.params.has_rotor:
         raise SettingsError("engine 'drake': integrator = cenic freezes the robot (like SAP, its convergence test "
                             "is relative to the generalized momentum, which the rotor's armature dominates, and "
                             f"PD-controlled actuators are discrete only); the bare disk runs ({DOC}#motors)")
@@ -135,6 +135,6 @@ ENGINE = EngineSpec(
            ("continuous radau3", {"plant": "continuous", "integrator": "radau3"}, "accuracy", (1e-2, 1e-3, 1e-4))),
     shown=("plant", "approximation", "integrator"),
     supports=frozenset({"inputs.T1eq", "inputs.T2"}),
-    model_files={"models/sdf/gyrowheel_drake.sdf": "gyrowheel.engines.drake.model:robot_sdf"},
-    mapping_roundtrip="gyrowheel.engines.drake.mapping:roundtrip_error",
+    model_files={"models/gyrover/sdf/gyrowheel_drake.sdf": "gyrowheel.engines.drake.gyrover.build:robot_sdf"},
+    mapping_roundtrip="gyrowheel.engines.drake.gyrover.mapping:roundtrip_error",
 )

@@ -8,7 +8,8 @@ default is what it is: docs/engines/exudyn.md (the study, bench/exudyn_study.py)
 
 from __future__ import annotations
 
-from ...contract import FEATURES, EngineError, EngineSpec
+from ...models.gyrover.scenario import FEATURES
+from ...contract import EngineError, EngineSpec
 from ...settings import Setting
 
 __all__ = ["ENGINE", "SETTINGS", "IMPLICIT", "EXPLICIT"]
@@ -60,7 +61,7 @@ def build(scenario, settings: dict):
             f"engine 'exudyn': integrator {integ!r} is explicit: Exudyn's explicit solvers reject the "
             f"rolling joint, or, with constraints not eliminated, silently ignore it (the wheel falls "
             f"through the ground while reporting success); use {', '.join(IMPLICIT)}")
-    from .sim import ExudynStepper
+    from .gyrover.sim import ExudynStepper
 
     return ExudynStepper(scenario, settings)
 
@@ -80,5 +81,5 @@ ENGINE = EngineSpec(
     free_rotor=lambda settings: settings["rotor"] == "free",
     supports=frozenset(FEATURES),
     model_files={},
-    mapping_roundtrip="gyrowheel.engines.exudyn.mapping:roundtrip_error",
+    mapping_roundtrip="gyrowheel.engines.exudyn.gyrover.mapping:roundtrip_error",
 )

@@ -154,9 +154,9 @@ def model_options(settings: dict) -> dict:
 
 
 def build(scenario, settings: dict):
-    from .sim import MujocoStepper
+    from .gyrover.sim import MujocoStepper
 
-    if settings["chain"] == "ball" and settings["rotor"] == "servo" and scenario.has_rotor:
+    if settings["chain"] == "ball" and settings["rotor"] == "servo" and scenario.params.has_rotor:
         raise SettingsError("engine 'mujoco': rotor = servo needs chain = hinge (in the ball chain the servo's "
                             f"damping acts on the carrier's pitch and RK4 blows up; {DOC}#rotor)")
     return MujocoStepper(scenario, settings, model_options(settings))
@@ -177,8 +177,8 @@ ENGINE = EngineSpec(
     free_rotor=lambda settings: settings["rotor"] == "free",
     supports=frozenset({"inputs.T1eq", "inputs.T2", "rotor.free"}),
     model_files={
-        "models/mjcf/gyrowheel.xml": "gyrowheel.engines.mujoco.model:robot_xml",
-        "models/mjcf/scene.xml": "gyrowheel.engines.mujoco.model:scene_xml",
+        "models/gyrover/mjcf/gyrowheel.xml": "gyrowheel.engines.mujoco.gyrover.build:robot_xml",
+        "models/gyrover/mjcf/scene.xml": "gyrowheel.engines.mujoco.gyrover.build:scene_xml",
     },
-    mapping_roundtrip="gyrowheel.engines.mujoco.mapping:roundtrip_error",
+    mapping_roundtrip="gyrowheel.engines.mujoco.gyrover.mapping:roundtrip_error",
 )

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from ...contract import FEATURES, EngineSpec
+from ...models.gyrover.scenario import FEATURES
+from ...contract import EngineSpec
 from ...settings import Setting
 
 __all__ = ["ENGINE", "SETTINGS", "METHODS", "build"]
@@ -27,7 +28,7 @@ SETTINGS = {
 
 
 def build(scenario, settings: dict):
-    from .sim import PinocchioStepper
+    from .gyrover.sim import PinocchioStepper
 
     return PinocchioStepper(scenario, settings, METHODS[settings["method"]])
 
@@ -45,6 +46,6 @@ ENGINE = EngineSpec(
     shown=("method",),
     free_rotor=lambda settings: False,  # the rotor speed is prescribed (a joint rate)
     supports=frozenset(FEATURES) - {"rotor.free"},
-    model_files={"models/urdf/gyrowheel_pinocchio.urdf": "gyrowheel.engines.pinocchio.model:urdf"},
-    mapping_roundtrip="gyrowheel.engines.pinocchio.mapping:roundtrip_error",
+    model_files={"models/gyrover/urdf/gyrowheel_pinocchio.urdf": "gyrowheel.engines.pinocchio.gyrover.build:urdf"},
+    mapping_roundtrip="gyrowheel.engines.pinocchio.gyrover.mapping:roundtrip_error",
 )

@@ -12,10 +12,11 @@ This module does not import pybullet: ``sim.py`` does, when a stepper is built.
 
 from __future__ import annotations
 
-from ...contract import FEATURES, EngineError, EngineSpec
+from ...models.gyrover.scenario import FEATURES
+from ...contract import EngineError, EngineSpec
 from ...settings import Setting
 from .console import quiet_import
-from .model import BULLET_MARGIN
+from .gyrover.build import BULLET_MARGIN
 
 __all__ = ["ENGINE", "SETTINGS", "PYBULLET_DEFAULTS", "apply_preset", "build"]
 
@@ -129,7 +130,7 @@ def build(scenario, settings: dict):
     if s["contact"] == "cylinder" and s["implicit_cylinder"] and s["half_height"] < BULLET_MARGIN:
         raise EngineError(f"engine 'pybullet': half_height {s['half_height']!r} m is below PyBullet's fixed "
                           f"{BULLET_MARGIN:g} m collision margin, which turns the cylinder inside out")
-    from .sim import PyBulletStepper
+    from .gyrover.sim import PyBulletStepper
 
     return PyBulletStepper(scenario, s)
 
@@ -147,8 +148,8 @@ ENGINE = EngineSpec(
     shown=("solver", "rotor"),
     free_rotor=lambda settings: settings["rotor"] == "free",
     supports=frozenset(FEATURES),
-    model_files={"models/urdf/gyrowheel_pybullet.urdf": "gyrowheel.engines.pybullet.model:urdf"},
-    mapping_roundtrip="gyrowheel.engines.pybullet.mapping:roundtrip_error",
+    model_files={"models/gyrover/urdf/gyrowheel_pybullet.urdf": "gyrowheel.engines.pybullet.gyrover.build:urdf"},
+    mapping_roundtrip="gyrowheel.engines.pybullet.gyrover.mapping:roundtrip_error",
     preset=apply_preset,
     importer=quiet_import,
 )
