@@ -38,7 +38,7 @@ def test_registry_lists_the_robot_and_refuses_an_unknown_model():
 def test_scenarios_without_a_model_are_the_robot():
     sc = scenarios.load("paper_robot")
     assert sc.model == "gyrover" and sc.to_dict()["model"] == "gyrover"
-    assert scenarios.from_dict(sc.to_dict()) == sc  # the model key round-trips
+    assert scenarios.from_dict(sc.to_dict(), source="builtin") == sc  # the model key round-trips
 
 
 def test_stub_model_scenarios_and_keys(pendulum):
@@ -104,11 +104,11 @@ def test_an_engine_that_does_not_build_the_model_refuses_it_in_one_line(pendulum
 
 def test_stub_model_compares_and_writes_its_result(pendulum, tmp_path):
     sc = scenarios.load("pendulum_swing")
-    c = cmp_mod.run_compare(sc, None, settings={"kane": {"rtol": 1e-6}}, repeats=1, quiet=True)
+    c = cmp_mod.run_compare(sc, None, settings={"kane": {"rtol": 1e-5, "atol": 1e-8}}, repeats=1, quiet=True)
     # only the engines that build the model run (here the reference engine itself)
     assert [r.engine for r in c.results] == ["kane"]
     m = c.results[0].metrics
-    # rtol 1e-6 against the rtol 1e-12 reference: an error well above roundoff, well below the swing
+    # rtol 1e-5 against the rtol 1e-12 reference: an error well above roundoff, well below the swing
     assert 1e-12 < m["err_theta_max"] < 1e-4 and m["err_lean_max"] == m["err_theta_max"]
     out = cmp_mod.write_compare(c, tmp_path / "cmp")
     assert (out / "compare.json").is_file() and (out / "compare.md").read_text().count("kane") >= 1

@@ -50,7 +50,7 @@ def test_every_model_file_is_written_for_the_scenarios_parameters(exported):
     paper = gyrowheel.load_scenario("paper_robot").params
     differ = 0
     for path, text in expect.items():
-        f = out / Path(path).relative_to("models")
+        f = out / Path(*Path(path).parts[2:])
         assert str(f) in stdout
         assert f.read_text() == text
         differ += text != load_ref(_ref(path))(paper)
@@ -83,7 +83,7 @@ def test_the_written_file_is_what_the_engine_runs(exported, path):
     name = _owner(path)
     require_engine(name)
     sc = gyrowheel.load_scenario(case)
-    assert (out / Path(path).relative_to("models")).read_text() == _engine_text(name, sc, path)
+    assert (out / Path(*Path(path).parts[2:])).read_text() == _engine_text(name, sc, path)
 
 
 def test_the_mjcf_pair_loads_from_disk_in_mujoco(exported):

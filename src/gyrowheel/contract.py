@@ -125,14 +125,30 @@ class EngineSpec:
         self.check_supported(scenario, st)
         return self.build(scenario, st)
 
+    def builds(self, model: str) -> bool:
+        """Whether this engine builds the benchmark ``model``: the reference builds every
+        registered model that declares a reference stepper, the others those in ``models``."""
+        from . import models as registry
+
+        if self.reference:
+            return model in registry.MODELS and bool(registry.get(model).reference)
+        return model in self.models
+
+    def model_names(self) -> list:
+        """The registered models this engine builds."""
+        from . import models as registry
+
+        return [m for m in registry.names() if self.builds(m)]
+
     def check_supported(self, scenario, settings: dict | None = None) -> None:
         """EngineError (one line) when the engine does not build the scenario's model, or the
         scenario needs a feature this engine lacks."""
         model = getattr(scenario, "model", None)
-        if model is not None and model not in self.models:
+        if model is not None and not self.builds(model):
             raise EngineError(f"engine {self.name!r} does not build model {model!r} (scenario {scenario.name!r}); "
-                              f"it builds: {', '.join(self.models)}")
-        missing = [f for f in scenario_features(scenario) if f not in self.supports]
+                              f"it builds: {', '.join(self.model_names())}")
+        # the reference runs every feature its model's own reference stepper declares
+        missing = [] if self.reference else [f for f in scenario_features(scenario) if f not in self.supports]
         if missing:
             raise EngineError(f"engine {self.name!r} does not support {', '.join(missing)} "
                               f"(scenario {scenario.name!r}); see `gyrowheel engines -v`")

@@ -9,7 +9,8 @@ grid, the budgets (wall time, engine steps: a clean stop with reason ``budget``,
 kept), a stiffness notice when an error-controlled engine's step collapses, and the controller ticks: a controller ``c(t, x) -> (T1eq, T2)``
 
 
-Rows are the paper's state [q1, q2, q3, q4, q5, q7, u1, u2, u3] (:data:`~gyrowheel.models.gyrover.STATE_NAMES`).
+Rows are the model's state: its coordinates then its speeds (``ModelSpec.state``; the robot's
+[q1, q2, q3, q4, q5, q7, u1, u2, u3]).
 """
 
 from __future__ import annotations

@@ -53,7 +53,7 @@ def cmd_engines(args) -> int:
     w = max(len(m) for m in models.names())
     print(" " * w + "  " + "  ".join(f"{n:>9s}" for n in names))
     for m in models.names():
-        print(f"{m:{w}s}  " + "  ".join(f"{'x' if m in engines.spec(n).models else '-':>9s}" for n in names))
+        print(f"{m:{w}s}  " + "  ".join(f"{'x' if engines.spec(n).builds(m) else '-':>9s}" for n in names))
     print("\nscenario features each engine runs (x; docs/capabilities.md):")
     print(capabilities.text_table())
     return 0
@@ -154,7 +154,8 @@ def cmd_models(args) -> int:
         # DIR/mjcf/scene.xml, DIR/urdf/...: the layout of models/ (scene.xml includes gyrowheel.xml
         # by its name, so the two stay side by side)
         out = out_dir(args.out, args)
-        files = {out / Path(path).relative_to("models"): fn(params) for path, fn in gens.items()}
+        # models/<model>/mjcf/x.xml -> OUT/mjcf/x.xml
+        files = {out / Path(*Path(path).parts[2:]): fn(params) for path, fn in gens.items()}
     else:
         if not _is_repo(root):
             raise CLIError(f"--out: required outside the gyrowheel repository ({str(root.resolve())!r} has no "

@@ -86,7 +86,7 @@ def run_compare(scenario, engine_names=None, *, duration: float | None = None,
     """Run the reference and each engine; ``settings`` maps engine name -> its settings."""
     settings = settings or {}
     # not named: every engine that builds the scenario's model
-    engine_names = list(engine_names or [n for n in eng.names() if scenario.model in eng.spec(n).models])
+    engine_names = list(engine_names or [n for n in eng.names() if eng.spec(n).builds(scenario.model)])
     for name in engine_names:
         if name not in eng.ENGINES:
             raise ValueError(f"unknown engine {name!r}; known: {', '.join(eng.ENGINES)}")

@@ -9,7 +9,7 @@ from gyrowheel.segment import Segment
 
 
 class PendulumStepper:
-    chunk = None  # one sample interval per advance
+    chunk = 0.5  # simulated s per advance: the solver steps freely, samples come from its dense output
 
     def __init__(self, sc, settings):
         self.settings = settings
