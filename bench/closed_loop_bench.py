@@ -2,7 +2,7 @@
 +-10 % mass mismatch of the design model, and with measurement noise and one tick of delay.
 
     .venv/bin/python bench/closed_loop_bench.py [--engines kane,pinocchio,...] [--cases a,b]
-    .venv/bin/python bench/closed_loop_bench.py --suite   # measures tests/cross_validation_closed_loop.toml
+    .venv/bin/python bench/closed_loop_bench.py --suite   # measures src/gyrowheel/models/gyrover/cases/cross_validation_closed_loop.toml
 
 For each case the same controller (built from the scenario's [controller] table, designed at
 load time on the reference's linearisation) runs in each engine at its defaults; the metrics are
@@ -60,7 +60,7 @@ def case_data(task: str, variant: str) -> dict:
     return data
 
 
-# the closed-loop cases of tests/cross_validation_closed_loop.toml (short horizons for CI)
+# the closed-loop cases of src/gyrowheel/models/gyrover/cases/cross_validation_closed_loop.toml (short horizons for CI)
 SUITE = [("pinocchio", "ctrl_heading90", 1.0), ("pinocchio", "ctrl_circle3m_noise_delay", 1.2),
          ("exudyn", "ctrl_heading90", 1.0), ("exudyn", "ctrl_circle3m_mass_plus", 1.2),
          ("mujoco", "ctrl_heading90", 1.0), ("mujoco", "ctrl_circle3m_noise_delay", 1.2),

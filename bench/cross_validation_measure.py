@@ -1,4 +1,4 @@
-"""Measure every case of tests/cross_validation*.toml and print the numbers (to update `measured`).
+"""Measure every case of src/gyrowheel/models/gyrover/cases/cross_validation*.toml and print the numbers (to update `measured`).
 
     python bench/cross_validation_measure.py [--engine NAME]
 """
@@ -13,7 +13,7 @@ from gyrowheel import engines, metrics, scenarios
 from gyrowheel.kane.engine import REFERENCE_SETTINGS
 from gyrowheel.provenance import provenance
 
-TESTS = Path(__file__).resolve().parents[1] / "tests"
+TESTS = Path(__file__).resolve().parents[1] / "src" / "gyrowheel" / "models" / "gyrover" / "cases"
 
 
 def main(argv=None):

@@ -11,7 +11,7 @@ EXE = Path(sys.executable).with_name("gyrowheel")
 ROOT = Path(__file__).resolve().parents[1]
 
 # kane at rtol 1e-10 against the reference (rtol 1e-12) over 1 s of paper_robot: err_q2_max is
-# ~7e-12 (tests/cross_validation.toml, 3 s: 6.9e-12), so 1e-9 passes and 1e-16 cannot
+# ~7e-12 (models/gyrover/cases/cross_validation.toml, 3 s: 6.9e-12), so 1e-9 passes and 1e-16 cannot
 PASSING = """[[case]]
 engine = "kane"
 scenario = "paper_robot"
@@ -77,7 +77,9 @@ def test_a_case_of_an_unknown_engine_is_an_error_not_a_crash(tmp_path):
 
 def test_the_default_cases_are_the_suites():
     files = check.case_files()
-    assert files == sorted((ROOT / "tests").glob("cross_validation*.toml"))
+    # every model's suite, from the package (gyrowheel/models/<model>/cases/)
+    pkg = ROOT / "src" / "gyrowheel" / "models" / "gyrover" / "cases"
+    assert [f.resolve() for f in files] == sorted(p.resolve() for p in pkg.glob("cross_validation*.toml"))
     cases = check.load_cases(files)
     assert len(cases) >= 30 and len({c["id"] for c in cases}) == len(cases)
 

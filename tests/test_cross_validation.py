@@ -1,20 +1,25 @@
 """Cross-validation suite for users: every engine x scenario inside documented tolerances.
 
-The cases, their tolerances and the measurements behind them are data in
-tests/cross_validation.toml. Re-measure with `python bench/cross_validation_measure.py`.
+The cases, their tolerances and the measurements behind them are data in each model's package,
+gyrowheel/models/<model>/cases/cross_validation*.toml (the robot's: open loop, Drake, closed
+loop), shipped with the package so that `gyrowheel check` reads the same files. Re-measure with
+`python bench/cross_validation_measure.py`.
 """
 
 import tomllib
-from pathlib import Path
 
 import pytest
 from conftest import require_engine
 
 from gyrowheel import engines, metrics, scenarios
+from gyrowheel.harness import check
 
-# every tests/cross_validation*.toml file (open loop, closed loop, one per engine family, ...)
-CASES = [c for f in sorted(Path(__file__).parent.glob("cross_validation*.toml"))
-         for c in tomllib.loads(f.read_text())["case"]]
+FILES = check.case_files()
+CASES = [c for f in FILES for c in tomllib.loads(f.read_text())["case"]]
+
+
+def test_every_model_with_cases_is_read():
+    assert {f.parent.parent.name for f in FILES} >= {"gyrover"} and len(CASES) >= 30
 
 
 def _id(c):
@@ -34,8 +39,10 @@ def test_engine_against_reference(case, reference):
     assert ref.stop.reason == expect, ref.stop.message
     assert tr.stop.reason == expect, tr.stop.message
     m = metrics.all_metrics(tr, ref)
-    failures = {k: (m[k], tol) for k, tol in case["tolerance"].items() if not (m[k] <= tol)}
+    got = {k: metrics.get_metric(m, k, sc.model) for k in case["tolerance"]}
+    failures = {k: (got[k], tol) for k, tol in case["tolerance"].items() if not (got[k] <= tol)}
     assert not failures, f"outside tolerance (value, tolerance): {failures}; measured before: {case['measured']}"
     # something happened: the robot really turned (or fell), as the reference did
-    turned = abs(tr["q1"][-1] - tr["q1"][0])
-    assert turned > 0.5 * abs(ref["q1"][-1] - ref["q1"][0]) > (0.3 if expect == "end" else 0.01)
+    h = sc.spec.role("heading")
+    turned = abs(tr[h][-1] - tr[h][0])
+    assert turned > 0.5 * abs(ref[h][-1] - ref[h][0]) > (0.3 if expect == "end" else 0.01)

@@ -3,7 +3,7 @@ figure, styles that keep coincident engines apart, a colour per integrator, and 
 work-corrected invariant that the drift panels show.
 
 Solid blocks are measured on the rendered PNGs: each PNG records its main axes' pixel boxes
-(harness/paper_figures._save), and a panel is a block when most of its pixel columns are mostly
+(harness/drawing._save), and a panel is a block when most of its pixel columns are mostly
 dark ink (a 19 Hz nutation drawn as a plain line over 10 s: ~190 periods in ~500 px).
 """
 
@@ -18,7 +18,8 @@ import pytest  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from gyrowheel import engines, metrics, scenarios  # noqa: E402
-from gyrowheel.harness import paper_figures as pf  # noqa: E402
+from gyrowheel.harness import drawing as pf  # noqa: E402
+from gyrowheel.harness.figures import gyrover as robot_figures  # noqa: E402
 from gyrowheel.harness import plots  # noqa: E402
 
 # a column counts as inked where more than this fraction of the panel's height is dark; a panel
@@ -68,7 +69,7 @@ def runs(reference):
 
 def test_paper_figures_have_no_solid_block_and_show_the_reference(runs, tmp_path):
     ref, eng = runs
-    paths = pf.paper_figures(eng, tmp_path, prefix="kane_", reference=ref)
+    paths = robot_figures.paper_figures(eng, tmp_path, prefix="kane_", reference=ref)
     assert [p.name for p in paths] == ["kane_fig2_coordinates.png", "kane_fig3_contact_path.png", "kane_fig4_rates.png"]
     counts = []
     for p in paths:

@@ -112,3 +112,36 @@ def test_stub_model_compares_and_writes_its_result(pendulum, tmp_path):
     assert 1e-12 < m["err_theta_max"] < 1e-4 and m["err_lean_max"] == m["err_theta_max"]
     out = cmp_mod.write_compare(c, tmp_path / "cmp")
     assert (out / "compare.json").is_file() and (out / "compare.md").read_text().count("kane") >= 1
+
+
+def test_stub_model_sweeps_with_its_own_conditioning(pendulum, tmp_path):
+    from gyrowheel.harness import sweep
+
+    sc = scenarios.load("pendulum_swing")
+    axes = [sweep.parse_grid("initial.theta=0.2:1.0:3")]
+    res = sweep.run_sweep(sc, axes, ["kane"], tmp_path / "sw", settings={"kane": {"rtol": 1e-6}},
+                          duration=1.0, workers=0, quiet=True)
+    rows = res["rows"]
+    assert len(rows) == 3 and all(r["status"] == "ok" and r["model"] == "pendulum" for r in rows)
+    # the conditioning is the model's: named after its lean column
+    for r in rows:
+        g = float(r["gain_theta"])
+        # a pendulum's lean difference grows with the amplitude (the period depends on it), but stays
+        # of order 1 over one second: between 0.5 and 10 rad/rad at these amplitudes
+        assert 0.5 < g < 10.0, g
+        assert "gain_q2" not in r
+    again = sweep.run_sweep(sc, axes, ["kane"], tmp_path / "sw", settings={"kane": {"rtol": 1e-6}},
+                            duration=1.0, workers=0, quiet=True)["rows"]
+    # resumed: nothing reruns (the stored wall times come back as they were)
+    assert [(r["err_theta_max"], r["task_wall_s"]) for r in again] == [(r["err_theta_max"], r["task_wall_s"]) for r in rows]
+
+
+def test_stub_model_report_from_its_stored_compare(pendulum, tmp_path):
+    from gyrowheel.harness import report
+
+    sc = scenarios.load("pendulum_swing")
+    c = cmp_mod.run_compare(sc, None, settings={"kane": {"rtol": 1e-5, "atol": 1e-8}}, repeats=1, quiet=True)
+    cmp_mod.write_compare(c, tmp_path / "res" / "cmp")
+    md = report.write_report(tmp_path / "res", tmp_path / "rep")
+    text = (tmp_path / "rep" / "report.md").read_text()
+    assert "pendulum_swing" in text and "lean err max" in text

@@ -55,17 +55,17 @@ def report(tmp_path_factory):
                   root / "res" / "a_disk", plots=False)
     write_compare(run_compare(scenarios.load("paper_robot"), ["kane"], duration=3.0, repeats=1, quiet=True),
                   root / "res" / "b_robot", plots=False)
-    real, real_pf = engines.simulate, rp.paper_figures
+    real, real_pf = engines.simulate, rp.model_figures
 
     def no(*a, **k):
         raise AssertionError("report must not simulate")
 
     engines.simulate = no
-    rp.paper_figures = lambda tr, out, prefix="", reference=None, label=None: []
+    rp.model_figures = lambda tr, out, prefix="", reference=None, label=None: []
     try:
         write_report(root / "res", root / "out")
     finally:
-        engines.simulate, rp.paper_figures = real, real_pf
+        engines.simulate, rp.model_figures = real, real_pf
     return root / "out"
 
 

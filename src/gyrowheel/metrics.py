@@ -20,10 +20,11 @@ from .trajectory import Trajectory
 
 __all__ = ["align", "trajectory_errors", "invariant_drift", "constraint_quality", "cost",
            "nutation_frequency", "turn_rate", "linearised_nutation", "all_metrics", "error_series",
-           "input_power", "work_corrected_invariant", "INVARIANT_NAMES", "invariant_names"]
+           "input_power", "work_corrected_invariant", "INVARIANT_NAMES", "invariant_names",
+           "role_key", "get_metric", "with_aliases"]
 
 # the roles whose errors are named by role (ModelSpec.roles); ``path`` is the ground distance
-ERROR_ROLES = ("heading", "lean", "spin")
+ERROR_ROLES = ("heading", "lean", "spin", "spin_rate")
 GROWTH_ROLES = ("lean", "heading", "path")
 
 
@@ -75,6 +76,60 @@ class _InvariantNames(dict):
 
 
 INVARIANT_NAMES = _InvariantNames()
+
+
+def role_key(key: str, model: str | None = None) -> str:
+    """The column-named metric of a role-named one for a model (``err_lean_max`` -> the robot's
+    ``err_q2_max``); other keys unchanged."""
+    from . import models
+
+    spec = models.get(model or models.DEFAULT)
+    if key.startswith("err_"):
+        for role in ERROR_ROLES:
+            col = spec.role(role)
+            pre = f"err_{role}_"
+            if col and key.startswith(pre):
+                return f"err_{col}_" + key[len(pre):]
+    return key
+
+
+def get_metric(m: dict, key: str, model: str | None = None, default=math.nan):
+    """``m[key]``, or its alias: a role name (``err_lean_max``) found under the model's column
+    name (``err_q2_max``, in results stored before the role names) or the other way round."""
+    if key in m:
+        return m[key]
+    alt = role_key(key, model)
+    if alt in m:
+        return m[alt]
+    from . import models
+
+    spec = models.get(model or models.DEFAULT)
+    for role in ERROR_ROLES:  # a column name asked of a record that has the role's name
+        col = spec.role(role)
+        pre = f"err_{col}_" if col else None
+        if pre and key.startswith(pre) and f"err_{role}_" + key[len(pre):] in m:
+            return m[f"err_{role}_" + key[len(pre):]]
+    return default
+
+
+def with_aliases(m: dict, model: str | None = None) -> dict:
+    """``m`` with every error metric under both its role name and its column name
+    (``err_lean_max`` and ``err_q2_max`` for the robot), so that records stored either way read alike."""
+    from . import models
+
+    spec = models.get(model or models.DEFAULT)
+    out = dict(m)
+    for role in ERROR_ROLES:
+        col = spec.role(role)
+        if not col or col == role:
+            continue
+        for suffix in ("max", "rms", "first_s", "last_s"):
+            a, b = f"err_{role}_{suffix}", f"err_{col}_{suffix}"
+            if a in out and b not in out:
+                out[b] = out[a]
+            elif b in out and a not in out:
+                out[a] = out[b]
+    return out
 
 
 def _error_columns(spec) -> list:

@@ -93,7 +93,9 @@ class ModelSpec:
     # -> {part: value} (params, initial, inputs, events, ... as the Scenario's fields), defaults(),
     # to_dict(scenario) -> {table: ...}, conservative(scenario) -> bool (the invariant is conserved)
     schema: Any = None
-    scenarios_package: str = ""  # the package whose scenarios/*.toml are the model's built-ins
+    # the model's package: its built-in scenarios are package/scenarios/*.toml, its tolerance suite
+    # package/cases/cross_validation*.toml (shipped as package data), its docs resources
+    package: str = ""
     reference: str = ""  # "module:function(scenario, settings) -> Stepper" (the engine "kane")
     # (trajectory, scenario) -> {"t", "loads", "tilt", "total"}: the power (W) the inputs and
     # friction feed into the invariant, from the trajectory alone (work-corrected drift)
@@ -101,7 +103,7 @@ class ModelSpec:
     # scenario -> the frequency (Hz) of the motion linearised about the initial state's steady motion
     linearised_frequency: Callable[[Any], float] | None = None
     conventions: str = ""  # the doc of the model's frames, coordinates and assumptions
-    derivation: str = ""  # the derivation's doc, a resource of ``scenarios_package`` (the report's appendix)
+    derivation: str = ""  # the derivation's doc, a resource of ``package`` (the report's appendix)
     default_scenario: str = ""
 
     @property

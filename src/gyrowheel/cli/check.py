@@ -56,8 +56,8 @@ def cmd_check(args) -> int:
 
 
 def add_commands(sub) -> None:
-    p = sub.add_parser("check", help="run the tolerance suite (tests/cross_validation*.toml) on the installed engines",
-                       description="Run every case of tests/cross_validation*.toml against the Kane reference on the "
+    p = sub.add_parser("check", help="run the tolerance suite (src/gyrowheel/models/gyrover/cases/cross_validation*.toml) on the installed engines",
+                       description="Run every case of src/gyrowheel/models/gyrover/cases/cross_validation*.toml against the Kane reference on the "
                        "engines installed in this environment, print the installed versions and each case's measured "
                        "values against its tolerances; exit 1 when a case fails. Installs nothing: to test another "
                        "engine version, install it in a venv and run this there (docs/engine_versions.md).")

@@ -83,7 +83,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from ..harness.paper_figures import paper_figures
+    from ..harness.figures import model_figures
     from ..trajectory import Trajectory
 
     p = Path(args.file)
@@ -93,7 +93,7 @@ def cmd_plot(args) -> int:
         traj = Trajectory.read_csv(p)
     except (ValueError, OSError) as e:
         raise CLIError(str(e)) from None
-    for path in paper_figures(traj, args.out):
+    for path in model_figures(traj, args.out):
         print(path)
     return 0
 
@@ -171,7 +171,7 @@ def cmd_demo(args) -> int:
     installed engine against the reference on paper_robot and paper_disk over 3 s, the report."""
     from .. import engines, scenarios
     from ..harness.compare import run_compare, text_table, to_doc, write_compare
-    from ..harness.paper_figures import paper_figures
+    from ..harness.figures import model_figures
     from ..harness.report import write_report
 
     out = out_dir(args.out, args)
@@ -179,7 +179,7 @@ def cmd_demo(args) -> int:
         sc = scenarios.load(name)
         traj = engines.simulate("kane", sc)
         f = traj.write_csv(out / "reference" / f"{name}_kane.csv", parents=True)  # inside the tool's own folder
-        figs = paper_figures(traj, out / "reference" / "figures", prefix=f"{name}_")
+        figs = model_figures(traj, out / "reference" / "figures", prefix=f"{name}_")
         print(f"{f}: {traj.stop.reason} at {traj.stop.t:g} s; figures {', '.join(p.name for p in figs)}")
     for name in ("paper_robot", "paper_disk"):
         cmp = run_compare(scenarios.load(name), engines.names(), duration=args.duration,

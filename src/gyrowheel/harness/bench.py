@@ -9,6 +9,7 @@ written at once, so Ctrl-C keeps every finished row.
 from __future__ import annotations
 
 import csv
+import io
 import datetime as _dt
 import json
 import math
@@ -22,15 +23,17 @@ from .. import engines as eng
 from .. import metrics as mx
 from ..progress import Progress
 from ..provenance import provenance
+from ..trajectory import write_atomic
 from ..kane.engine import REFERENCE_SETTINGS
 
 __all__ = ["declared_sweeps", "run_bench", "load_rows", "wide", "summary", "FIELDS", "BENCH_METRICS",
            "horizons", "split_by_horizon"]
 
 FIELDS = ["run_key", "engine", "engine_version", "variant", "knob", "knob_value", "settings", "scenario",
-          "duration", "metric", "value", "note", "created_utc"]
+          "duration", "metric", "value", "note", "created_utc", "model"]
 
-BENCH_METRICS = ["err_q2_max", "err_q1_max", "err_path_max", "err_u3_max", "drift_max_rel",
+# errors by role (the robot's err_lean_max is err_q2_max; both read, metrics.with_aliases)
+BENCH_METRICS = ["err_lean_max", "err_heading_max", "err_path_max", "err_spin_rate_max", "drift_max_rel",
                  "work_corrected_drift_max_rel", "slip_max",
                  "penetration_max", "residual_max", "wall_per_sim_s_median", "wall_per_sim_s_min",
                  "setup_s_median", "nutation_hz"]
@@ -49,8 +52,34 @@ def _settings_for(knob: str, value: float, fixed: dict) -> dict:
     return s
 
 
-def _run_key(engine, version, settings, scenario, duration) -> str:
-    return json.dumps([engine, version, settings, scenario, duration], sort_keys=True)
+def _run_key(engine, version, settings, scenario, duration, model=None) -> str:
+    """What identifies a configuration (a rerun skips it). The model joins the key for every
+    model but the default one, so that the robot's rows stored before the model axis still count."""
+    from .. import models
+
+    parts = [engine, version, settings, scenario, duration]
+    if model is not None and model != models.DEFAULT:
+        parts.append(model)
+    return json.dumps(parts, sort_keys=True)
+
+
+def _upgrade(table: Path) -> None:
+    """A bench.csv from before the model column gets it (the default model), rewritten whole."""
+    from .. import models
+
+    if not table.is_file() or table.stat().st_size == 0:
+        return
+    with open(table, newline="") as fh:
+        head = next(csv.reader(fh), [])
+    if "model" in head or not head:
+        return
+    rows = load_rows(table)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=FIELDS, extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({**r, "model": r.get("model") or models.DEFAULT})
+    write_atomic(table, buf.getvalue())
 
 
 def load_rows(path) -> list[dict]:
@@ -68,14 +97,15 @@ def wide(rows: list[dict]) -> list[dict]:
         rec = recs.setdefault(r["run_key"], {
             "engine": r["engine"], "engine_version": r["engine_version"], "variant": r["variant"],
             "knob": r["knob"], "knob_value": float(r["knob_value"]), "settings": r["settings"],
-            "scenario": r["scenario"], "duration": float(r["duration"]), "note": r.get("note", "")})
+            "scenario": r["scenario"], "duration": float(r["duration"]), "note": r.get("note", ""),
+            "model": r.get("model") or None})
         try:
             rec[r["metric"]] = float(r["value"])
         except (TypeError, ValueError):
             rec[r["metric"]] = math.nan
         if r.get("note"):
             rec["note"] = r["note"]
-    return list(recs.values())
+    return [mx.with_aliases(rec, rec.get("model")) for rec in recs.values()]
 
 
 def horizons(records: list[dict]) -> list[float]:
@@ -89,7 +119,7 @@ def split_by_horizon(records: list[dict]) -> dict:
     return {h: [r for r in records if r["duration"] == h] for h in horizons(records)}
 
 
-def summary(records: list[dict], thresholds=(1e-3, 1e-6), metric: str = "err_q2_max") -> list[dict]:
+def summary(records: list[dict], thresholds=(1e-3, 1e-6), metric: str = "err_lean_max") -> list[dict]:
     """For each engine and scenario, the cheapest configuration (wall per simulated second)
     whose lean error over the run is within each threshold; None where none reaches it."""
     out = []
@@ -119,7 +149,7 @@ def summary_markdown(records, thresholds=(1e-3, 1e-6)) -> str:
             if b is None:
                 cells.append("not reached")
             else:
-                cells.append(f"{b['variant']} {b['knob']}={b['knob_value']:g} ({b['err_q2_max']:.1e} rad, "
+                cells.append(f"{b['variant']} {b['knob']}={b['knob_value']:g} ({b['err_lean_max']:.1e} rad, "
                              f"{1e3 * b['wall_per_sim_s_median']:.3g} ms)")
         lines.append(f"| {row['engine']} | {row['scenario']} | {row['duration']:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -144,6 +174,7 @@ def run_bench(out_dir, scenario_names=("paper_robot", "paper_disk"), engine_name
     sweeps = sweeps or declared_sweeps(engine_names)
     fixed = fixed or {}
     scs = [scenarios.load(n).with_duration(duration) for n in scenario_names]
+    _upgrade(table)
     old_rows = load_rows(table)
     have = {r["run_key"] for r in old_rows}
     other = sorted({float(r["duration"]) for r in old_rows} - {float(duration)})
@@ -167,7 +198,9 @@ def run_bench(out_dir, scenario_names=("paper_robot", "paper_disk"), engine_name
             for variant, held, knob, values in sweeps.get(e, []):
                 for v in values:
                     st = _settings_for(knob, v, {**held, **fixed.get(e, {})})
-                    key = _run_key(e, versions[e], st, sc.name, duration)
+                    if not eng.spec(e).builds(sc.model):
+                        continue
+                    key = _run_key(e, versions[e], st, sc.name, duration, sc.model)
                     jobs.append((sc, e, variant, knob, v, st, key))
     todo = [j for j in jobs if j[6] not in have]
     counts = {"configurations": len(jobs), "skipped_done": len(jobs) - len(todo), "run": 0, "failed": 0}
@@ -213,7 +246,7 @@ def _measure(ref, sc, e, version, variant, knob, v, st, key, duration, repeats, 
     base = {"run_key": key, "engine": e, "engine_version": json.dumps(version, sort_keys=True),
             "variant": variant, "knob": knob, "knob_value": repr(float(v)),
             "settings": json.dumps(st, sort_keys=True), "scenario": sc.name, "duration": repr(float(duration)),
-            "created_utc": _now()}
+            "created_utc": _now(), "model": sc.model}
     walls, setups, traj = [], [], None
     try:
         for _ in range(repeats):

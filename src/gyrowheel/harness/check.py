@@ -1,11 +1,12 @@
-"""The tolerance suite outside pytest: every case of tests/cross_validation*.toml on the engines
-installed here, with the measured value of each metric (``gyrowheel check``).
+"""The tolerance suite outside pytest: every case of every model's cross_validation*.toml
+(``gyrowheel/models/<model>/cases/``, shipped with the package) on the engines installed here,
+with the measured value of each metric (``gyrowheel check``).
 
 A case runs ``engine`` on ``scenario`` for ``horizon`` s with ``settings`` and compares every
 metric named in ``tolerance`` (gyrowheel.metrics, docs/metrics.md) with the Kane reference at
 ``REFERENCE_SETTINGS``; the stop reason must be the case's ``stop`` (default ``end``) for both,
-and the robot must have turned at least half as far as the reference did (the same checks as
-tests/test_cross_validation.py). Nothing is installed: point a venv with another engine
+and, for a model with a heading, the run must have turned at least half as far as the reference
+did (the same checks as tests/test_cross_validation.py). Nothing is installed: point a venv with another engine
 version at it (docs/engine_versions.md). :func:`versions_table` sets stored runs side by side.
 """
 
@@ -17,7 +18,9 @@ import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-__all__ = ["CASE_GLOB", "default_case_dir", "case_files", "load_cases", "CaseResult", "run_case",
+import numpy as np
+
+__all__ = ["CASE_GLOB", "default_case_dirs", "case_files", "load_cases", "CaseResult", "run_case",
            "run_check", "summary_line", "case_line", "versions_table", "versions_summary", "installed_versions",
            "read_report", "failed"]
 
@@ -25,15 +28,25 @@ CASE_GLOB = "cross_validation*.toml"
 _FAILING = ("fail", "error")
 
 
-def default_case_dir() -> Path:
-    """tests/ of the checkout this package runs from (an editable or source install)."""
-    return Path(__file__).resolve().parents[3] / "tests"
+def default_case_dirs() -> list[Path]:
+    """Every registered model's tolerance suite folder (``<package>/cases``), installed with the
+    package, so that ``check`` works from a wheel as from a checkout."""
+    from importlib import resources
+
+    from .. import models
+
+    out = []
+    for m in models.names():
+        d = resources.files(models.get(m).package).joinpath("cases")
+        if d.is_dir():
+            out.append(Path(str(d)))
+    return out
 
 
 def case_files(paths=None) -> list[Path]:
-    """The case files: each path a file or a folder (its cross_validation*.toml); default the
-    checkout's tests/. ValueError (one line) when none is found."""
-    paths = [default_case_dir()] if not paths else [Path(p) for p in paths]
+    """The case files: each path a file or a folder (its cross_validation*.toml); default every
+    model's suite. ValueError (one line) when none is found."""
+    paths = default_case_dirs() if not paths else [Path(p) for p in paths]
     out = []
     for p in paths:
         if p.is_dir():
@@ -44,8 +57,8 @@ def case_files(paths=None) -> list[Path]:
         elif p.is_file():
             out.append(p)
         else:
-            raise ValueError(f"--cases {str(p)!r}: no such file or folder (the suite lives in a gyrowheel "
-                             "checkout's tests/; give --cases PATH)")
+            raise ValueError(f"--cases {str(p)!r}: no such file or folder (each model's suite is "
+                             "gyrowheel/models/<model>/cases/; give --cases PATH)")
     return out
 
 
@@ -115,7 +128,7 @@ def run_case(case: dict, reference) -> CaseResult:
     m = metrics.all_metrics(tr, ref)
     measured = case.get("measured", {})
     for k, tol in case["tolerance"].items():
-        v = m.get(k)
+        v = metrics.get_metric(m, k, sc.model, None)
         v = None if v is None else float(v)
         r.values[k] = {"value": v, "tolerance": float(tol), "measured": measured.get(k), "ok": _ok(v, tol)}
     problems = []
@@ -126,8 +139,14 @@ def run_case(case: dict, reference) -> CaseResult:
     bad = [k for k, d in r.values.items() if not d["ok"]]
     if bad:
         problems.append("outside tolerance: " + ", ".join(bad))
-    turned = abs(tr["q1"][-1] - tr["q1"][0])
-    ref_turned = abs(ref["q1"][-1] - ref["q1"][0])
+    # something happened: the heading turned (a model without one: the lean swung), in the run as
+    # in the reference, and the case itself tests something
+    heading = sc.spec.role("heading")
+    col = heading or sc.spec.role("lean")
+    if heading:
+        turned, ref_turned = abs(tr[col][-1] - tr[col][0]), abs(ref[col][-1] - ref[col][0])
+    else:
+        turned, ref_turned = float(np.ptp(tr[col])), float(np.ptp(ref[col]))
     if not turned > 0.5 * ref_turned:
         problems.append(f"turned {turned:.3g} rad, the reference {ref_turned:.3g} rad")
     if not ref_turned > (0.3 if expect == "end" else 0.01):  # the case itself must test something

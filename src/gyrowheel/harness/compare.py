@@ -29,10 +29,10 @@ __all__ = ["REFERENCE_SETTINGS", "EngineResult", "Comparison", "run_compare",
 
 # (metric key, column title, format)
 TABLE_COLUMNS = [
-    ("err_q2_max", "lean err max [rad]", "{:.2e}"),
-    ("err_q1_max", "heading err max [rad]", "{:.2e}"),
+    ("err_lean_max", "lean err max [rad]", "{:.2e}"),
+    ("err_heading_max", "heading err max [rad]", "{:.2e}"),
     ("err_path_max", "path err max [m]", "{:.2e}"),
-    ("err_u3_max", "u3 err max [rad/s]", "{:.2e}"),
+    ("err_spin_rate_max", "{spin_rate} err max [rad/s]", "{:.2e}"),
     ("work_corrected_drift_max_rel", "invariant err after work W (rel)", "{:.1e}"),
     ("drift_max_rel", "raw invariant drift (rel)", "{:.1e}"),
     ("input_work_max_rel", "work W of inputs, friction (rel)", "{:.1e}"),
@@ -173,16 +173,38 @@ def to_doc(cmp: Comparison) -> dict:
 
 
 # the two tables of markdown_table: accuracy against the reference, then physics and cost
-ACCURACY_KEYS = ("err_q2_max", "err_q1_max", "err_path_max", "err_u3_max", "work_corrected_drift_max_rel")
+ACCURACY_KEYS = ("err_lean_max", "err_heading_max", "err_path_max", "err_spin_rate_max", "work_corrected_drift_max_rel")
+
+
+def _model(doc: dict) -> str | None:
+    sc = doc.get("scenario")
+    return sc.get("model") if isinstance(sc, dict) else None
+
+
+def _metric(doc: dict, r: dict, key: str):
+    """A run's metric by its role name, or the column name it was stored under (compare.json
+    files written before the role names: ``err_q2_max`` for the robot's lean)."""
+    return mx.get_metric(r["metrics"], key, _model(doc), None)
 
 
 def _has(doc: dict, key: str) -> bool:
-    return any(r["status"] == "ok" and isinstance(r["metrics"].get(key), (int, float))
-               and math.isfinite(r["metrics"][key]) for r in doc["engines"])
+    return any(r["status"] == "ok" and isinstance(_metric(doc, r, key), (int, float))
+               and math.isfinite(_metric(doc, r, key)) for r in doc["engines"])
+
+
+def _label(doc: dict, title: str) -> str:
+    """A column title with the model's column names filled in (``{spin_rate}`` -> ``u3``)."""
+    if "{" not in title:
+        return title
+    from .. import models
+
+    name = _model(doc) or models.DEFAULT
+    spec = models.get(name) if name in models.MODELS else models.get(models.DEFAULT)
+    return title.format(**{r: spec.role(r) or r for r in ("spin_rate", "lean", "heading", "spin")})
 
 
 def _md_rows(doc: dict, cols, with_settings: bool) -> list[str]:
-    head = ["engine"] + (["settings"] if with_settings else []) + [c for _, c, _ in cols]
+    head = ["engine"] + (["settings"] if with_settings else []) + [_label(doc, c) for _, c, _ in cols]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in doc["engines"]:
         lead = [r["engine"]] + ([settings_summary(r["engine"], r["settings"]) if r["status"] == "ok"
@@ -190,7 +212,7 @@ def _md_rows(doc: dict, cols, with_settings: bool) -> list[str]:
         if r["status"] != "ok":
             row = lead + ["-"] * len(cols)
         else:
-            row = lead + [_fmt(k, f, r["metrics"].get(k)) for k, _, f in cols]
+            row = lead + [_fmt(k, f, _metric(doc, r, k)) for k, _, f in cols]
         lines.append("| " + " | ".join(str(x) for x in row) + " |")
     return lines
 
@@ -211,26 +233,42 @@ def markdown_table(doc: dict) -> str:
                  f"(linearised about the steady turn: {_fmt('', '{:.4f}', ref['nutation_hz_linearised'])} Hz), "
                  f"turn rate {_fmt('', '{:.4f}', ref['turn_rate'])} rad/s, "
                  f"stop: {ref['stop']['reason']} at {ref['stop']['t']:g} s. Errors are maxima over the run "
-                 "against the reference. I is the invariant: the Jacobi integral h = T2 - T0 + V (rotor held) "
-                 "or T + V (free rotor); raw drift = max |I - I(0)| / |I(0)|; invariant err after work W = "
-                 "max |I - I(0) - W| / |I(0)|, where W(t) is the work of the inputs (drive torque T2, tilt q7(t)) and of "
+                 f"against the reference. I is the invariant: {_invariants_text(doc)}; raw drift = max |I - I(0)| / |I(0)|; "
+                 "invariant err after work W = "
+                 f"max |I - I(0) - W| / |I(0)|, where W(t) is the work of the inputs ({_inputs_text(doc)}) and of "
                  "friction computed from the engine's own trajectory, so I - I(0) - W is zero for an exact "
                  "solution in every scenario, driven or not (docs/metrics.md). Wall time is the median of "
                  "the repeats, simulation only (set-up excluded).")
     return "\n".join(lines) + "\n"
 
 
+def _spec_of(doc: dict):
+    from .. import models
+
+    name = _model(doc) or models.DEFAULT
+    return models.get(name) if name in models.MODELS else models.get(models.DEFAULT)
+
+
+def _invariants_text(doc: dict) -> str:
+    return " or ".join(_spec_of(doc).invariant_names.values()) or "none declared"
+
+
+def _inputs_text(doc: dict) -> str:
+    return ", ".join(f"{i.doc or i.name} {i.name}" for i in _spec_of(doc).inputs) or "none"
+
+
 def text_table(doc: dict) -> str:
-    keys = ["err_q2_max", "err_q1_max", "err_path_max", "work_corrected_drift_max_rel", "slip_max", "wall_per_sim_s_median"]
-    cols = [(k, t, f) for k, t, f in TABLE_COLUMNS if k in keys]
-    head = ["engine", "settings"] + [t for _, t, _ in cols]
+    keys = ["err_lean_max", "err_heading_max", "err_path_max", "work_corrected_drift_max_rel", "slip_max",
+            "wall_per_sim_s_median"]
+    cols = [(k, t, f) for k, t, f in TABLE_COLUMNS if k in keys and _has(doc, k)]
+    head = ["engine", "settings"] + [_label(doc, t) for _, t, _ in cols]
     rows = []
     for r in doc["engines"]:
         if r["status"] != "ok":
             rows.append([r["engine"], f"{r['status']}: {r['message']}"] + [""] * len(cols))
         else:
             rows.append([r["engine"], settings_summary(r["engine"], r["settings"])]
-                        + [_fmt(k, f, r["metrics"].get(k)) for k, _, f in cols])
+                        + [_fmt(k, f, _metric(doc, r, k)) for k, _, f in cols])
     width = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
     out = ["  ".join(str(x).ljust(w) for x, w in zip(head, width))]
     out += ["  ".join(str(x).ljust(w) for x, w in zip(row, width)) for row in rows]
@@ -255,8 +293,8 @@ def write_compare(cmp: Comparison, out_dir, plots: bool = True) -> Path:
     lines = [",".join(head)]
     for r in cmp.results:
         vals = [r.engine, r.status, json.dumps(r.settings, sort_keys=True).replace(",", ";")]
-        vals += ["" if not isinstance(r.metrics.get(k), (int, float)) else repr(float(r.metrics[k]))
-                 for k, _, _ in TABLE_COLUMNS]
+        vals += ["" if not isinstance(mx.get_metric(r.metrics, k, cmp.scenario.model, None), (int, float))
+                 else repr(float(mx.get_metric(r.metrics, k, cmp.scenario.model))) for k, _, _ in TABLE_COLUMNS]
         lines.append(",".join(vals))
     write_atomic(out / "compare.csv", "\n".join(lines) + "\n")
     md = (f"# {cmp.scenario.name}: engines against the Kane reference over {cmp.scenario.duration:g} s\n\n"

@@ -2,7 +2,9 @@
 each engine error in a sweep.
 
 Two reference runs (Kane at rtol 1e-12) at a grid point: the point itself and the point with
-its initial lean raised by ``probe_rad`` (1e-7 rad by default). bench/atlas_bench.py ``probe``
+its initial lean (the model's ``lean`` role; the robot's q2) raised by ``probe_rad`` (1e-7 rad
+by default). The columns are named after the model's lean and heading columns (the robot's:
+``gain_q2``, ``gain_q1``; :func:`columns`). bench/atlas_bench.py ``probe``
 (bench/results/atlas_probe.csv) measured the gain against the probe's size from 1e-4 to 1e-9
 rad: between 1e-7 and 1e-8 it changes by at most 2.7e-6 relative at a stable point, an unstable
 one (gain 3.7e3 over 3 s) and a disk below its critical speed; larger probes leave the linear
@@ -37,48 +39,84 @@ from .. import metrics as mx
 from ..kane.engine import REFERENCE_SETTINGS
 from ..scenarios import Scenario, from_dict
 
-__all__ = ["DEFAULT_PROBE_RAD", "probe", "gains", "mapping_error", "engine_conditioning", "COLUMNS"]
+__all__ = ["DEFAULT_PROBE_RAD", "probe", "gains", "mapping_error", "engine_conditioning", "COLUMNS", "columns"]
 
 DEFAULT_PROBE_RAD = 1e-7
+
+
+def _roles(sc) -> tuple:
+    """(lean column, heading column or None, has a path) of the scenario's model."""
+    spec = sc.spec
+    return spec.role("lean"), spec.role("heading"), bool(spec.role("path"))
+
+
+def columns(sc) -> tuple:
+    """The conditioning columns of a sweep row for the scenario's model."""
+    lean, heading, path = _roles(sc)
+    parts = [c for c in (lean, heading) if c] + (["path"] if path else [])
+    out = ["probe_rad"] + [f"gain_{c}" for c in parts] + ["ftle_per_s", "init_map_err"]
+    out += [f"phys_err_{c}_max" for c in parts] + [f"err_{lean}_over_phys"]
+    out += [f"err_{c}_equiv_init" for c in (lean, heading) if c]
+    return tuple(out)
+
+
+# the robot's (every stored sweep before the model axis)
 COLUMNS = ("probe_rad", "gain_q2", "gain_q1", "gain_path", "ftle_per_s", "init_map_err", "phys_err_q2_max",
            "phys_err_q1_max", "phys_err_path_max", "err_q2_over_phys", "err_q2_equiv_init", "err_q1_equiv_init")
 
 
 def perturbed(sc: Scenario, probe_rad: float) -> Scenario:
-    """The scenario with its initial lean raised by ``probe_rad`` (everything else as is)."""
+    """The scenario with its initial lean raised by ``probe_rad`` (everything else as is); the
+    other way when that would reach the model's stop event on the lean."""
+    spec = sc.spec
+    lean = spec.role("lean")
     d = sc.to_dict()
     ini = dict(d["initial"])
-    ini.pop("q2_deg", None)
-    q2 = ini["q2"] + probe_rad
-    if abs(math.degrees(q2)) >= sc.events.fall_angle_deg:  # at the fall angle already: probe the other way
-        q2 = ini["q2"] - probe_rad
-    ini["q2"] = q2
+    ini.pop(lean + "_deg", None)
+    x = ini[lean] + probe_rad
+    limits = [ev.limit(sc) for ev in spec.events if ev.column == lean]
+    if limits and abs(x) >= min(limits):  # at the event already: probe the other way
+        x = ini[lean] - probe_rad
+    ini[lean] = x
     d["initial"] = ini
     return from_dict(d, source=sc.source or "conditioning")
 
 
 def probe(sc: Scenario, ref, probe_rad: float = DEFAULT_PROBE_RAD, sample: float = 1e-3) -> dict:
-    """The difference series of the probe run against ``ref``: {t, q2, q1, path, probe_rad}."""
+    """The difference series of the probe run against ``ref``: {t, <lean>, <heading>, path, probe_rad}."""
+    lean, heading, path = _roles(sc)
     tp = eng.simulate("kane", perturbed(sc, probe_rad), REFERENCE_SETTINGS, sample=sample)
     es = mx.error_series(tp, ref)
-    return {"t": es["t"], "q2": np.abs(es["q2"]), "q1": np.abs(es["q1"]), "path": es["path"],
-            "probe_rad": float(probe_rad)}
+    out = {"t": es["t"], "probe_rad": float(probe_rad), "lean": lean, "heading": heading}
+    for c in (lean, heading):
+        if c:
+            out[c] = np.abs(es[c])
+    if path:
+        out["path"] = es["path"]
+    return out
+
+
+def _parts(pr: dict) -> list:
+    return [c for c in (pr.get("lean", "q2"), pr.get("heading", "q1")) if c] + (["path"] if "path" in pr else [])
 
 
 def gains(pr: dict, horizon: float | None = None) -> dict:
-    """gain_q2, gain_q1, gain_path and ftle_per_s over [0, horizon] (default: the whole probe)."""
+    """gain_<lean>, gain_<heading>, gain_path and ftle_per_s over [0, horizon] (default: the
+    whole probe); the robot's: gain_q2, gain_q1, gain_path."""
     t = pr["t"]
+    lean = pr.get("lean", "q2")
+    parts = _parts(pr)
     m = t <= (horizon if horizon is not None else t[-1]) + 1e-12
     if m.sum() < 2:
-        return {"gain_q2": math.nan, "gain_q1": math.nan, "gain_path": math.nan, "ftle_per_s": math.nan}
+        return {**{f"gain_{c}": math.nan for c in parts}, "ftle_per_s": math.nan}
     eps = pr["probe_rad"]
     tt = t[m]
     T = float(tt[-1])
     last = tt >= 0.9 * T
-    end = float(np.max(pr["q2"][m][last]))
-    return {"gain_q2": float(np.max(pr["q2"][m]) / eps), "gain_q1": float(np.max(pr["q1"][m]) / eps),
-            "gain_path": float(np.max(pr["path"][m]) / eps),
-            "ftle_per_s": float(math.log(max(end, 1e-300) / eps) / T) if T > 0 else math.nan}
+    end = float(np.max(pr[lean][m][last]))
+    out = {f"gain_{c}": float(np.max(pr[c][m]) / eps) for c in parts}
+    out["ftle_per_s"] = float(math.log(max(end, 1e-300) / eps) / T) if T > 0 else math.nan
+    return out
 
 
 def mapping_error(engine: str, sc: Scenario) -> float:
@@ -100,11 +138,15 @@ def engine_conditioning(engine: str, sc: Scenario, traj, ref, pr: dict, metrics:
     except Exception:  # noqa: BLE001 - a mapping that cannot be checked leaves the columns empty
         d0 = math.nan
     out = {"probe_rad": pr["probe_rad"], **g, "init_map_err": d0}
-    for c in ("q2", "q1", "path"):
+    for c in _parts(pr):
         out[f"phys_err_{c}_max"] = d0 * g[f"gain_{c}"]
-    e2 = metrics.get("err_q2_max", math.nan)
-    out["err_q2_over_phys"] = e2 / out["phys_err_q2_max"] if out["phys_err_q2_max"] > 0 else math.nan
-    out["err_q2_equiv_init"] = e2 / g["gain_q2"] if g["gain_q2"] > 0 else math.nan
-    out["err_q1_equiv_init"] = (metrics.get("err_q1_max", math.nan) / g["gain_q1"]) if g["gain_q1"] > 0 else math.nan
+    lean, heading = pr.get("lean", "q2"), pr.get("heading", "q1")
+    e = metrics.get(f"err_{lean}_max", math.nan)
+    phys = out[f"phys_err_{lean}_max"]
+    out[f"err_{lean}_over_phys"] = e / phys if phys > 0 else math.nan
+    for c in (lean, heading):
+        if c:
+            gc = g[f"gain_{c}"]
+            out[f"err_{c}_equiv_init"] = metrics.get(f"err_{c}_max", math.nan) / gc if gc > 0 else math.nan
     return out
 

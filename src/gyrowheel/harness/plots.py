@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import metrics as mx  # noqa: E402
-from .paper_figures import (REFERENCE_STYLE, _contact_path, _headroom, _period_guess, _save,  # noqa: E402
+from .drawing import (REFERENCE_STYLE, _contact_path, _headroom, _period_guess, _save,  # noqa: E402
                             draw_series, engine_style, zoom_inset)
 
 __all__ = ["overlay_plots", "work_precision_plots", "fit_order", "plot_order"]
@@ -207,7 +207,8 @@ def _label(engine, variant, rs, shown):
     return lab + (f" ({hidden} run{'s' * (hidden > 1)} stopped early, not shown)" if hidden else "")
 
 
-_METRIC_LABEL = {"err_q2_max": "max |lean error| over the run [rad]",
+_METRIC_LABEL = {"err_lean_max": "max |lean error| over the run [rad]",
+                 "err_q2_max": "max |lean error| over the run [rad]",
                  "err_q1_max": "max |heading error| over the run [rad]",
                  "err_path_max": "max contact path error over the run [m]"}
 
@@ -221,7 +222,7 @@ def _horizon(rec) -> float:
     return d if math.isfinite(d) else -1.0
 
 
-def work_precision_plots(table, out_dir, metric: str = "err_q2_max") -> list[Path]:
+def work_precision_plots(table, out_dir, metric: str = "err_lean_max") -> list[Path]:
     """From bench rows: error against wall time per simulated second (log-log), one line per
     engine and variant, per scenario; and error against the step size with the fitted order.
     Runs that stopped early (fell, failed) are left out of the lines and counted in the legend."""

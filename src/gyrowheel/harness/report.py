@@ -21,7 +21,7 @@ from . import bench as bn
 from . import verdict as vd
 from .closed_loop import report_blocks as closed_loop_blocks
 from .compare import markdown_table
-from .paper_figures import paper_figures
+from .figures import model_figures
 from .plots import fit_order, overlay_plots, work_precision_plots
 
 __all__ = ["write_report", "find_results", "build_report", "render_markdown"]
@@ -87,6 +87,12 @@ def _provenance_rows(prov: dict) -> list[list[str]]:
 # ("pre", text) ("md", text)
 
 
+def _suite_name(f: Path) -> str:
+    """A suite file as ``models/<model>/cases/<file>`` (where it lives in the package)."""
+    parts = Path(f).parts
+    return "/".join(parts[parts.index("models"):]) if "models" in parts else Path(f).name
+
+
 def _verdict_blocks(docs) -> tuple[list, list]:
     files = vd.suite_files()
     cases = vd.load_suite(files) if files else []
@@ -95,12 +101,12 @@ def _verdict_blocks(docs) -> tuple[list, list]:
         verdicts += vd.judge(doc, cases)
     bl = [("h", 2, "Verdict")]
     if not files:
-        bl.append(("p", "The tolerance suite (tests/cross_validation*.toml) was not found next to this "
-                        "installation: no run is judged."))
+        bl.append(("p", "The tolerance suite (gyrowheel/models/<model>/cases/cross_validation*.toml) was not "
+                        "found in this installation: no run is judged."))
     n = {o: sum(v.outcome == o for v in verdicts) for o in ("pass", "fail", "no case", "not run")}
     bl.append(("p", f"{n['pass']} pass, {n['fail']} fail, {n['no case']} without a tolerance in the suite, "
                     f"{n['not run']} not run, of {len(verdicts)} engine runs, judged against "
-                    + (", ".join(f"`tests/{f.name}`" for f in files) or "no suite")
+                    + (", ".join(f"`{_suite_name(f)}`" for f in files) or "no suite")
                     + " (a run passes when every metric of its case is at most the tolerance; the tolerances "
                       "come from measured convergence studies, each case says why)."))
     rows = []
@@ -165,9 +171,9 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
         links = []
         for name, tr in [("reference", ref)] + list(trajs.items()):
             if name == "reference":
-                pf = paper_figures(tr, fdir / "paper_figures", prefix="reference_", label="reference (Kane, rtol 1e-12)")
+                pf = model_figures(tr, fdir / "model_figures", prefix="reference_", label="reference (Kane, rtol 1e-12)")
             else:
-                pf = paper_figures(tr, fdir / "paper_figures", prefix=f"{name}_", reference=ref)
+                pf = model_figures(tr, fdir / "model_figures", prefix=f"{name}_", reference=ref)
             links.append([name] + [f"[{p.stem.split('_', 1)[1]}]({_rel(p, out)})" for p in pf])
         blocks += [("h", 3, "The paper's figures, each engine on the reference"),
                    ("table", ["run", "coordinates", "contact path", "rates"], links)]
@@ -192,7 +198,7 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
                 groups.setdefault((r["scenario"], r["engine"], r["variant"], r["knob"]), []).append(r)
             rows = []
             for (sc, e, v, k), rs in sorted(groups.items()):
-                pts = [(r["knob_value"], r.get("err_q2_max", float("nan"))) for r in rs if not r.get("note")]
+                pts = [(r["knob_value"], r.get("err_lean_max", float("nan"))) for r in rs if not r.get("note")]
                 slope = fit_order([p[0] for p in pts], [p[1] for p in pts]) if pts else float("nan")
                 rows.append([sc, e, v, k, f"{slope:.2f}", str(len(pts))])
             blocks += [("p", f"Fitted convergence orders over {h:g} s (slope of log lean error against log step or "
@@ -208,11 +214,11 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
     blocks += _atlas_blocks(Path(results_dir), figs, out)
 
     if singles:
-        blocks += [("h", 2, "Stored trajectories: the paper's figures")]
+        blocks += [("h", 2, "Stored trajectories: each model's figures")]
         rows = []
         for p in singles:
             tr = Trajectory.read_csv(p)
-            pf = paper_figures(tr, figs / "trajectories", prefix=f"{p.stem}_")
+            pf = model_figures(tr, figs / "trajectories", prefix=f"{p.stem}_")
             rows.append([f"`{_rel(p, Path(results_dir))}`", tr.meta.get("engine", "?"),
                          tr.meta.get("scenario", {}).get("name", "?"), f"{tr.stop.reason} at {tr.stop.t:g} s",
                          ", ".join(f"[fig{q.stem.split('_fig', 1)[1]}]({_rel(q, out)})" for q in pf)])
@@ -220,7 +226,7 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
 
     docs = [(m, models.get(m)) for m in models.names() if models.get(m).derivation]
     for m, spec in docs:
-        text = resources.files(spec.scenarios_package).joinpath(spec.derivation).read_text()
+        text = resources.files(spec.package).joinpath(spec.derivation).read_text()
         appendix += [("h", 2, "Appendix B: the derivation" + (f" ({m})" if len(docs) > 1 else "")),
                      ("md", "\n".join(line if not line.startswith("#") else "##" + line for line in text.splitlines()))]
     return blocks, appendix, verdicts

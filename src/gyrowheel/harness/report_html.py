@@ -137,29 +137,37 @@ def _compare_plots(payload) -> str:
     def line(name, width=1.4):
         return dict(color=_COLORS.get(name, None), dash=_DASH.get(name, "solid"), width=3 if name == "reference" else width)
 
-    figs = []
-    f = go.Figure()
-    for name, tr in runs:
-        t, y = _thin(tr.t, np.degrees(tr["q2"]))
-        f.add_trace(go.Scatter(x=t, y=y, name=name, mode="lines", line=line(name),
-                                 opacity=0.6 if name == "reference" else 1.0))
-    f.update_layout(title=f"{sc}: lean q2 [deg], every engine on the reference (zoom with the mouse)",
-                    xaxis_title="time t [s]", yaxis_title="lean q2 [deg]", height=420)
-    figs.append(f)
+    from .. import models
 
-    f = make_subplots(rows=3, cols=1, shared_xaxes=True, vertical_spacing=0.05,
-                      subplot_titles=("|lean error| [rad]", "|heading error| [rad]", "contact path error [m]"))
-    for name, tr in trajs.items():
-        es = mx.error_series(tr, ref)
-        for row, y in enumerate((np.abs(es["q2"]), np.abs(es["q1"]), es["path"]), start=1):
-            t, yy = _thin(es["t"], y + 1e-17, n=1500, upper=True)
-            f.add_trace(go.Scatter(x=t, y=yy, name=name, mode="lines", line=line(name), legendgroup=name,
-                                     showlegend=row == 1), row=row, col=1)
-    for row in (1, 2, 3):
-        f.update_yaxes(type="log", exponentformat="power", row=row, col=1)
-    f.update_layout(title=f"{sc}: |engine - reference| over time (log axes)", height=720)
-    f.update_xaxes(title_text="time t [s]", row=3, col=1)
-    figs.append(f)
+    spec = models.get(ref.meta.get("model") or models.DEFAULT)
+    lean, heading, path = spec.role("lean"), spec.role("heading"), spec.role("path")
+    figs = []
+    if lean:
+        f = go.Figure()
+        for name, tr in runs:
+            t, y = _thin(tr.t, np.degrees(tr[lean]))
+            f.add_trace(go.Scatter(x=t, y=y, name=name, mode="lines", line=line(name),
+                                     opacity=0.6 if name == "reference" else 1.0))
+        f.update_layout(title=f"{sc}: lean {lean} [deg], every engine on the reference (zoom with the mouse)",
+                        xaxis_title="time t [s]", yaxis_title=f"lean {lean} [deg]", height=420)
+        figs.append(f)
+
+    panels = [(c, f"|{r} error| [rad]") for c, r in ((lean, "lean"), (heading, "heading")) if c]
+    panels += [("path", "contact path error [m]")] if path else []
+    if panels:
+        f = make_subplots(rows=len(panels), cols=1, shared_xaxes=True, vertical_spacing=0.05,
+                          subplot_titles=tuple(t for _, t in panels))
+        for name, tr in trajs.items():
+            es = mx.error_series(tr, ref)
+            for row, (c, _) in enumerate(panels, start=1):
+                t, yy = _thin(es["t"], np.abs(es[c]) + 1e-17, n=1500, upper=True)
+                f.add_trace(go.Scatter(x=t, y=yy, name=name, mode="lines", line=line(name), legendgroup=name,
+                                         showlegend=row == 1), row=row, col=1)
+        for row in range(1, len(panels) + 1):
+            f.update_yaxes(type="log", exponentformat="power", row=row, col=1)
+        f.update_layout(title=f"{sc}: |engine - reference| over time (log axes)", height=240 * len(panels))
+        f.update_xaxes(title_text="time t [s]", row=len(panels), col=1)
+        figs.append(f)
 
     f = go.Figure()
     driven = False
@@ -177,7 +185,7 @@ def _compare_plots(payload) -> str:
     what = ("|I(t) - I(0) - W(t)| / |I(0)|: the invariant's error after the work W of inputs and friction"
             if driven else "|I(t) - I(0)| / |I(0)|: drift of the conserved invariant")
     f.update_yaxes(type="log", exponentformat="power")
-    f.update_layout(title=f"{sc}: {what}<br><sup>I = {mx.INVARIANT_NAMES.get(ref.meta.get('invariant', 'jacobi'))}</sup>",
+    f.update_layout(title=f"{sc}: {what}<br><sup>I = {mx.invariant_names(ref).get(ref.meta.get('invariant', 'jacobi'))}</sup>",
                     xaxis_title="time t [s]", yaxis_title=what.split(":")[0], height=460)
     figs.append(f)
     return "\n".join(fg.to_html(full_html=False, include_plotlyjs=False, config={"displaylogo": False}) for fg in figs)

@@ -41,7 +41,7 @@ __all__ = ["parse_grid", "set_key", "scenario_at", "sweep_tasks", "point_task", 
            "write_sweep_json"]
 
 # the fields that identify a sweep task (a rerun skips the ones already in sweep.csv)
-TASK_KEY = ("scenario", "duration", "sample", "probe_rad", "point", "engine", "settings")
+TASK_KEY = ("model", "scenario", "duration", "sample", "probe_rad", "point", "engine", "settings")
 MAX_POINTS = 1_000_000  # a grid larger than this is refused before anything runs
 
 
@@ -186,7 +186,7 @@ def sweep_tasks(sc: Scenario, axes: list[tuple[str, list]], engine_names, *, set
         ref_doc = json.dumps(doc, sort_keys=True)
         for e in engine_names:
             for grid_st, st in combos[e]:
-                tasks.append({"scenario": sc.name, "duration": float(sp.duration), "sample": float(sample),
+                tasks.append({"model": sc.model, "scenario": sc.name, "duration": float(sp.duration), "sample": float(sample),
                               "probe_rad": float(probe_rad), "point": json.dumps(point, sort_keys=True),
                               "engine": e, "settings": json.dumps(st, sort_keys=True),
                               "grid": {**point, **grid_st}, "scenario_doc": ref_doc,
@@ -213,7 +213,8 @@ def point_task(task: dict) -> list[dict]:
     sp, ref, probe, ref_wall = _reference(task["scenario_doc"], task["sample"], task["probe_rad"])
     shared = _reference.cache_info().hits > cached
     row = dict(task["grid"])
-    row.update(grid_axes=task.get("grid_axes", list(json.loads(task["point"]))), engine=task["engine"], settings=task["settings"], scenario=task["scenario"],
+    row.update(grid_axes=task.get("grid_axes", list(json.loads(task["point"]))), engine=task["engine"], settings=task["settings"],
+               model=task.get("model", sp.model), scenario=task["scenario"],
                duration=task["duration"], ref_stop=ref.stop.reason, ref_stop_t=float(ref.stop.t),
                ref_wall_s=0.0 if shared else ref_wall)
     st = json.loads(task["settings"])

@@ -38,6 +38,22 @@ PANELS = (
 MAX_FACETS = 12
 
 
+def panels(rows: list[dict]) -> tuple:
+    """PANELS for the rows' model (its lean and heading columns; the robot's are PANELS)."""
+    from .. import models
+
+    name = next((r.get("model") for r in rows if r.get("model")), None) or models.DEFAULT
+    spec = models.get(name) if name in models.MODELS else models.get(models.DEFAULT)
+    lean, heading = spec.role("lean"), spec.role("heading")
+    out = [(f"err_{lean}_max", "lean error max [rad]", True, "magma")] if lean else []
+    if heading:
+        out.append((f"err_{heading}_max", "heading error max [rad]", True, "magma"))
+    if lean:
+        out += [(f"gain_{lean}", "reference gain of an initial lean difference", True, "viridis"),
+                (f"err_{lean}_equiv_init", "lean error / gain [rad at t = 0]", True, "cividis")]
+    return tuple(out)
+
+
 def grid_columns(rows: list[dict], sweep_csv=None) -> list[str]:
     """The scenario grid columns in the order given: a row's ``grid_axes``, else the ``columns``
     of the sweep's JSON beside the CSV, else the keys of a row's ``point``."""
@@ -119,24 +135,24 @@ def heatmaps(sweep_csv, out_dir, prefix: str = "sweep") -> list[Path]:
                          + (f"_{tag}" if tag else "")) + ".png"
             title = f"{scen}: {label}" + (f", {tag}" if tag else "") + (f" ({note})" if note else "")
             if len(cols) >= 2:
-                paths.append(_map2d(sel, cols[0], cols[1], out / name, title))
+                paths.append(_map2d(sel, cols[0], cols[1], out / name, title, panels(rows)))
             else:
-                paths.append(_lines1d(sel, cols[0] if cols else None, out / name, title))
+                paths.append(_lines1d(sel, cols[0] if cols else None, out / name, title, panels(rows)))
     return paths
 
 
-def _map2d(rs, cx, cy, path: Path, title: str) -> Path:
+def _map2d(rs, cx, cy, path: Path, title: str, pan=PANELS) -> Path:
     xs = np.array(sorted({_num(r.get(cx)) for r in rs}))
     ys = np.array(sorted({_num(r.get(cy)) for r in rs}))
     ix = {v: i for i, v in enumerate(xs)}
     iy = {v: i for i, v in enumerate(ys)}
-    fig, axes = plt.subplots(1, len(PANELS), figsize=(4.6 * len(PANELS), 4.0))
+    fig, axes = plt.subplots(1, len(pan), figsize=(4.6 * len(pan), 4.0))
     fig.subplots_adjust(left=0.05, right=0.97, bottom=0.14, top=0.85, wspace=0.5)
     fell = np.zeros((len(ys), len(xs)), bool)
     for r in rs:
         if r.get("ref_stop") not in (None, "end"):
             fell[iy[_num(r.get(cy))], ix[_num(r.get(cx))]] = True
-    for a, (col, ttl, log, cmap) in zip(np.atleast_1d(axes), PANELS):
+    for a, (col, ttl, log, cmap) in zip(np.atleast_1d(axes), pan):
         Z = np.full((len(ys), len(xs)), np.nan)
         for r in rs:
             v = _num(r.get(col)) if r.get("status") == "ok" else math.nan
@@ -162,12 +178,12 @@ def _map2d(rs, cx, cy, path: Path, title: str) -> Path:
     return path
 
 
-def _lines1d(rs, cx, path: Path, title: str) -> Path:
+def _lines1d(rs, cx, path: Path, title: str, pan=PANELS) -> Path:
     rs = sorted(rs, key=lambda r: _num(r.get(cx)) if cx else 0.0)
     x = np.array([_num(r.get(cx)) if cx else i for i, r in enumerate(rs)])
     fig, a = plt.subplots(figsize=(7, 4.2))
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.13, top=0.9)
-    for (col, ttl, _, _), mk in zip(PANELS, itertools.cycle("osd^")):
+    for (col, ttl, _, _), mk in zip(pan, itertools.cycle("osd^")):
         y = np.array([_num(r.get(col)) if r.get("status") == "ok" else math.nan for r in rs])
         y = np.where(y > 0, y, np.nan)
         if np.isfinite(y).any():

@@ -1,6 +1,6 @@
 """The verdict: each stored comparison's engines judged against the tolerance suite.
 
-The suite is every ``tests/cross_validation*.toml`` file (one ``[[case]]`` per engine, scenario
+The suite is every model's ``cross_validation*.toml`` file (``gyrowheel/models/<model>/cases/``) (one ``[[case]]`` per engine, scenario
 and horizon: the settings it was measured with, the measurement, the tolerance and why). An
 engine run of a comparison is judged by the case with its engine and scenario, the same horizon
 and settings that contain the case's; each metric of the case's ``tolerance`` must be at most
@@ -15,7 +15,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["suite_files", "load_suite", "judge", "Verdict", "ERROR_SOURCE", "default_suite_dir"]
+__all__ = ["suite_files", "load_suite", "judge", "Verdict", "ERROR_SOURCE"]
 
 # where each engine's error comes from (the README's reading of the numbers, docs/engines/)
 ERROR_SOURCE = {
@@ -33,24 +33,33 @@ ERROR_SOURCE = {
 }
 
 
-def default_suite_dir() -> Path:
-    """The checkout's tests/ folder (the suite lives next to the test that runs it)."""
-    return Path(__file__).resolve().parents[3] / "tests"
-
-
 def suite_files(suite_dir=None) -> list[Path]:
-    d = Path(suite_dir) if suite_dir is not None else default_suite_dir()
-    return sorted(d.glob("cross_validation*.toml")) if d.is_dir() else []
+    """The suite's files: those of ``suite_dir``, else every model's (check.default_case_dirs)."""
+    from .check import CASE_GLOB, default_case_dirs
+
+    dirs = [Path(suite_dir)] if suite_dir is not None else default_case_dirs()
+    return [f for d in dirs if d.is_dir() for f in sorted(d.glob(CASE_GLOB))]
 
 
 def load_suite(files) -> list[dict]:
-    """Every [[case]] of the files, each with the file it came from (``file``)."""
+    """Every [[case]] of the files, each with the file it came from (``file``) and its model
+    (the case's ``model``, else the model whose package holds the file, else the default)."""
     cases = []
     for f in files:
         doc = tomllib.loads(Path(f).read_text())
+        model = _model_of(Path(f))
         for c in doc.get("case", []):
-            cases.append(dict(c, file=Path(f).name))
+            cases.append(dict(c, file=Path(f).name, model=c.get("model", model)))
     return cases
+
+
+def _model_of(f: Path) -> str:
+    from .. import models
+
+    parts = f.resolve().parts
+    if "models" in parts and parts.index("models") + 1 < len(parts) and parts[parts.index("models") + 1] in models.MODELS:
+        return parts[parts.index("models") + 1]
+    return models.DEFAULT
 
 
 @dataclass
@@ -83,14 +92,19 @@ def _same_settings(case: dict, run: dict) -> bool:
 
 def judge(doc: dict, cases: list[dict]) -> list[Verdict]:
     """A Verdict per engine of a comparison (compare.json as a dict)."""
+    from .. import metrics as mx
+    from .. import models
+
     sc = doc["scenario"]
     name, horizon = sc["name"], float(sc["duration"])
+    model = sc.get("model") or models.DEFAULT
     out = []
     for e in doc["engines"]:
         if e["status"] != "ok":
             out.append(Verdict(e["engine"], name, "not run", note=f"{e['status']}: {e.get('message', '')}"))
             continue
-        mine = [c for c in cases if c.get("engine") == e["engine"] and c.get("scenario") == name]
+        mine = [c for c in cases if c.get("engine") == e["engine"] and c.get("scenario") == name
+                and c.get("model", model) == model]
         at_h = [c for c in mine if math.isclose(float(c.get("horizon", -1)), horizon)]
         match = [c for c in at_h if _same_settings(c.get("settings", {}), e.get("settings", {}))]
         if not match:
@@ -104,7 +118,7 @@ def judge(doc: dict, cases: list[dict]) -> list[Verdict]:
         m = e.get("metrics", {})
         checks = []
         for k, tol in c.get("tolerance", {}).items():
-            v = m.get(k)
+            v = mx.get_metric(m, k, model, None)
             ok = isinstance(v, (int, float)) and math.isfinite(v) and v <= tol
             checks.append((k, v, tol, ok))
         if "stop" in c:

@@ -151,7 +151,7 @@ def load_file(path) -> Scenario:
 
 
 def _builtin_dir(model: str):
-    return resources.files(models.get(model).scenarios_package).joinpath("scenarios")
+    return resources.files(models.get(model).package).joinpath("scenarios")
 
 
 def builtin_models() -> dict:

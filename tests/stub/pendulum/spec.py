@@ -52,7 +52,7 @@ MODEL = ModelSpec(
     feature_names=("inputs.tau",),
     feature_help={"inputs.tau": "`[inputs] tau`: a constant hinge torque (N m)"},
     schema=schema,
-    scenarios_package="pendulum",
+    package="pendulum",
     reference="pendulum.reference:build",
     default_scenario="pendulum_swing",
 )
