@@ -41,14 +41,14 @@ def engine_param(f):
 @engine_param
 def test_declaration(spec):
     assert isinstance(spec, EngineSpec) and spec.name in engines.ENGINES
-    assert spec.knob in spec.settings and set(spec.shown) <= set(spec.settings)
+    assert spec.knob in spec.schema() and set(spec.shown) <= set(spec.schema())
     assert spec.summary and "color" in spec.style
     assert (ROOT / spec.doc).is_file(), spec.doc
     assert spec.supports <= set(FEATURES)
     assert all(len(p) == 2 for p in spec.packages)
     assert callable(spec.build)
     for label, held, knob, values in spec.sweep:
-        assert knob in spec.settings and set(held) <= set(spec.settings) and len(values) >= 2
+        assert knob in spec.schema() and set(held) <= set(spec.schema()) and len(values) >= 2
         spec.resolve({**held, knob: values[0]})
     for path, ref in spec.model_files.items():
         assert (ROOT / path).is_file() and callable(load_ref(ref))
@@ -58,7 +58,7 @@ def test_declaration(spec):
 
 @engine_param
 def test_every_setting_parses_its_own_default(spec):
-    for k, s in spec.settings.items():
+    for k, s in spec.schema().items():
         if s.default is None:
             continue
         v = s.parse(format_value(s.default), k)
@@ -70,7 +70,7 @@ def test_bad_settings_are_refused_in_one_line(spec):
     with pytest.raises(SettingsError, match="unknown setting 'no_such_setting'") as e:
         spec.resolve({"no_such_setting": "1"})
     assert "\n" not in str(e.value)
-    for k, s in spec.settings.items():
+    for k, s in spec.schema().items():
         bad = []
         if s.type in (float, int) and s.parse_fn is None:
             bad += ["nan", "abc"]

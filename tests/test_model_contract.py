@@ -145,3 +145,29 @@ def test_stub_model_report_from_its_stored_compare(pendulum, tmp_path):
     md = report.write_report(tmp_path / "res", tmp_path / "rep")
     text = (tmp_path / "rep" / "report.md").read_text()
     assert "pendulum_swing" in text and "lean err max" in text
+
+
+def test_engine_knobs_and_model_build_knobs_are_apart():
+    """Each engine's settings split into its own knobs and each model's build knobs
+    (EngineSpec.settings, EngineSpec.model_settings); a run's settings are both (schema(model))."""
+    mj = engines.spec("mujoco")
+    assert "dt" in mj.settings and "chain" not in mj.settings  # the step is the engine's, the chain the robot's
+    assert "chain" in mj.model_settings["gyrover"] and "chain" in mj.schema("gyrover")
+    assert set(mj.schema()) == set(mj.settings) | set(mj.model_settings["gyrover"])
+    for n in engines.names():  # no knob is both
+        sp = engines.spec(n)
+        for m, knobs in sp.model_settings.items():
+            assert not set(knobs) & set(sp.settings), (n, m)
+            assert sp.builds(m)
+
+
+def test_a_build_knob_of_another_model_is_refused(pendulum):
+    from gyrowheel.contract import SettingsError
+
+    kane = engines.spec("kane")
+    with pytest.raises(SettingsError, match=r"engine 'kane': unknown setting 'chain'"):
+        kane.resolve({"chain": "ball"}, "pendulum")
+    mj = engines.spec("mujoco")
+    with pytest.raises(SettingsError, match=r"engine 'mujoco': unknown setting 'chain'"):
+        mj.resolve({"chain": "ball"}, "pendulum")
+    assert mj.resolve({"chain": "hinge"}, "gyrover")["chain"] == "hinge"

@@ -71,7 +71,10 @@ class EngineSpec:
     summary: str  # one line: how it models rolling
     packages: tuple = ()  # ((pip distribution, import module), ...)
     knob: str = "dt"  # the accuracy setting (bench sweeps it)
-    settings: dict = field(default_factory=dict)  # {name: Setting}
+    settings: dict = field(default_factory=dict)  # {name: Setting}: the engine's own knobs (step, solver, ...)
+    # {model: {name: Setting}}: how the engine builds each model (joints, rim geometry, motors,
+    # rotor); the settings of a run are the engine's knobs and its model's (``schema(model)``)
+    model_settings: dict = field(default_factory=dict)
     build: Callable[..., Stepper] | None = None  # build(scenario, settings) -> Stepper
     doc: str = ""  # docs/engines/<name>.md
     style: dict = field(default_factory=dict)  # matplotlib: color, linestyle, marker
@@ -106,22 +109,33 @@ class EngineSpec:
             out[dist] = package_version(dist)
         return out
 
-    def resolve(self, settings: dict | None) -> dict:
+    def schema(self, model: str | None = None) -> dict:
+        """{name: Setting} of a run on ``model``: the engine's knobs and that model's build knobs;
+        without a model, those of every model it builds (for parsing and listing)."""
+        out = dict(self.settings)
+        for m, knobs in self.model_settings.items():
+            if model is None or m == model:
+                out.update(knobs)
+        return out
+
+    def resolve(self, settings: dict | None, model: str | None = None) -> dict:
         """The effective settings: the given ones (strings or values) checked, the preset (if any)
-        filling those not given, the declared defaults the rest."""
+        filling those not given, the declared defaults the rest; with ``model``, the engine's knobs
+        and that model's build knobs (another model's knob is refused as unknown)."""
         from .settings import resolve
 
         given = dict(settings or {})
+        schema = self.schema(model)
+        owner = f"engine {self.name!r}"
         if self.preset is not None:
-            owner = f"engine {self.name!r}"
-            resolve(owner, self.settings, given)  # unknown names and bad values first
+            resolve(owner, schema, given)  # unknown names and bad values first
             given = self.preset(given)
-        return resolve(f"engine {self.name!r}", self.settings, given)
+        return resolve(owner, schema, given)
 
     def make(self, scenario, settings: dict | None = None) -> Stepper:
         """Check the package, the settings and the scenario's features, then build a stepper."""
         self.versions()
-        st = self.resolve(settings)
+        st = self.resolve(settings, getattr(scenario, "model", None))
         self.check_supported(scenario, st)
         return self.build(scenario, st)
 

@@ -97,7 +97,7 @@ def engine_settings(args, names) -> dict:
 
     items = [f"{k}={getattr(args, k)}" for k in SHORTHAND if getattr(args, k, None) is not None]
     items += list(getattr(args, "set", None) or [])
-    schemas = {n: eng.spec(n).settings for n in eng.ENGINES}
+    schemas = {n: eng.spec(n).schema() for n in eng.ENGINES}  # engine knobs and every model's build knobs
     # every given value is checked now, before anything runs
     out = parse_assignments(items, names, schemas)
     for n, st in out.items():

@@ -46,6 +46,10 @@ def cmd_engines(args) -> int:
                   f"; not: {', '.join(f for f in FEATURES if f not in sp.supports) or 'none'}")
             for k, s in sp.settings.items():
                 print(f"    {k:24s} default {format_value(s.default):12s} {s.help}")
+            for m, knobs in sp.model_settings.items():
+                print(f"    building model {m!r}:")
+                for k, s in knobs.items():
+                    print(f"    {k:24s} default {format_value(s.default):12s} {s.help}")
     from .. import models
 
     names = list(engines.ENGINES)

@@ -145,9 +145,9 @@ def _split_axes(axes: list[tuple[str, list]], engine_names) -> tuple[list, dict]
         if head in eng.ENGINES:
             if head not in engine_names:
                 raise GridError(f"--grid {k}: engine {head!r} is not among --engines ({', '.join(engine_names)})")
-            if rest not in eng.spec(head).settings:
+            if rest not in eng.spec(head).schema():
                 raise GridError(f"--grid {k}: engine {head!r} has no setting {rest!r}; known: "
-                                f"{', '.join(eng.spec(head).settings)}")
+                                f"{', '.join(eng.spec(head).schema())}")
             sets.setdefault(head, []).append((rest, [_setting_text(v) for v in vals]))
         else:
             scen.append((k, vals))
@@ -176,7 +176,7 @@ def sweep_tasks(sc: Scenario, axes: list[tuple[str, list]], engine_names, *, set
         for vals in itertools.product(*[v for _, v in ax]):
             grid_st = dict(zip([k for k, _ in ax], vals))
             st = {**settings.get(e, {}), **grid_st}
-            eng.spec(e).resolve(st)  # SettingsError names the setting now
+            eng.spec(e).resolve(st, sc.model)  # SettingsError names the setting now
             combos[e].append(({f"{e}.{k}": v for k, v in grid_st.items()}, st))
     tasks = []
     for vals in itertools.product(*[v for _, v in scen_axes]):

@@ -121,12 +121,20 @@ def build(scenario, settings: dict):
     return DrakeStepper(scenario, settings)
 
 
+# how the engine builds the one-wheel robot (joints, rim geometry, motors, rotor): the model's build
+# knobs; the rest are the engine's own (EngineSpec.settings / model_settings)
+GYROVER_BUILD = ('rim', 'rim_halfwidth', 'motors', 'pd_kp', 'pd_kd', 'tilt_armature', 'tilt_omega', 'rotor_armature', 'rotor_rate', 'height')
+ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
+GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
+
+
 ENGINE = EngineSpec(
     name="drake",
     summary="frictional contact of a knife-edge rim in Drake's MultibodyPlant (discrete SAP or continuous)",
     packages=(("drake", "pydrake"),),
     knob="dt",
-    settings=SETTINGS,
+    settings=ENGINE_KNOBS,
+    model_settings={"gyrover": GYROVER_KNOBS},
     build=build,
     doc=DOC,
     style={"color": "C5", "linestyle": "-.", "marker": "v"},

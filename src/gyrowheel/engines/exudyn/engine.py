@@ -66,13 +66,21 @@ def build(scenario, settings: dict):
     return ExudynStepper(scenario, settings)
 
 
+# how the engine builds the one-wheel robot (joints, rim geometry, motors, rotor): the model's build
+# knobs; the rest are the engine's own (EngineSpec.settings / model_settings)
+GYROVER_BUILD = ('rotor', 'root')
+ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
+GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
+
+
 ENGINE = EngineSpec(
     name="exudyn",
     summary="kinematic tree in minimal coordinates on an ObjectJointRollingDisc (velocity-level rolling "
             "constraint), implicit trapezoidal rule at index 2",
     packages=(("exudyn", "exudyn"),),
     knob="dt",
-    settings=SETTINGS,
+    settings=ENGINE_KNOBS,
+    model_settings={"gyrover": GYROVER_KNOBS},
     build=build,
     doc=DOC,
     style={"color": "C4", "linestyle": (0, (5, 1, 1, 1)), "marker": "d"},

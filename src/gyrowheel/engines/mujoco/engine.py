@@ -162,12 +162,20 @@ def build(scenario, settings: dict):
     return MujocoStepper(scenario, settings, model_options(settings))
 
 
+# how the engine builds the one-wheel robot (joints, rim geometry, motors, rotor): the model's build
+# knobs; the rest are the engine's own (EngineSpec.settings / model_settings)
+GYROVER_BUILD = ('chain', 'rim', 'rim_halfwidth', 'rotor', 'rotor_kv', 'rotor_armature', 'rotor_rate', 'tilt_armature', 'tilt_omega', 'carrier_inertia', 'pitch_solref', 'preload', 'height')
+ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
+GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
+
+
 ENGINE = EngineSpec(
     name="mujoco",
     summary="soft frictional contact of a knife-edge rim (rolling comes from friction, not a constraint)",
     packages=(("mujoco", "mujoco"),),
     knob="dt",
-    settings=SETTINGS,
+    settings=ENGINE_KNOBS,
+    model_settings={"gyrover": GYROVER_KNOBS},
     build=build,
     doc=DOC,
     style={"color": "C1", "linestyle": "--", "marker": "s"},

@@ -33,12 +33,20 @@ def build(scenario, settings: dict):
     return PinocchioStepper(scenario, settings, METHODS[settings["method"]])
 
 
+# how the engine builds the one-wheel robot (joints, rim geometry, motors, rotor): the model's build
+# knobs; the rest are the engine's own (EngineSpec.settings / model_settings)
+GYROVER_BUILD = ('path',)
+ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
+GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
+
+
 ENGINE = EngineSpec(
     name="pinocchio",
     summary="minimal-coordinate chain (Pinocchio crba/rnea), rolling imposed by projection onto u",
     packages=(("pin", "pinocchio"),),
     knob="rtol",
-    settings=SETTINGS,
+    settings=ENGINE_KNOBS,
+    model_settings={"gyrover": GYROVER_KNOBS},
     build=build,
     doc=_DOC,
     style={"color": "C3", "linestyle": ":", "marker": "x"},

@@ -135,12 +135,20 @@ def build(scenario, settings: dict):
     return PyBulletStepper(scenario, s)
 
 
+# how the engine builds the one-wheel robot (joints, rim geometry, motors, rotor): the model's build
+# knobs; the rest are the engine's own (EngineSpec.settings / model_settings)
+GYROVER_BUILD = ('contact', 'half_height', 'rim_offset', 'mesh_vertices', 'rotor', 'motor_force', 'model', 'carrier_inertia', 'inertia_from_file', 'implicit_cylinder', 'motors_off')
+ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
+GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
+
+
 ENGINE = EngineSpec(
     name="pybullet",
     summary="contact: a thin cylinder on a plane, Bullet's velocity-level LCP with friction (no constraint)",
     packages=(("pybullet", "pybullet"),),
     knob="dt",
-    settings=SETTINGS,
+    settings=ENGINE_KNOBS,
+    model_settings={"gyrover": GYROVER_KNOBS},
     build=build,
     doc=_DOC,
     style={"color": "C2", "linestyle": "-.", "marker": "^"},
