@@ -71,19 +71,25 @@ def test_compare_out_needs_its_parent(tmp_path, capsys):
 
 
 def test_compare_folder_made_consistent(tmp_path, capsys):
+    """A rerun removes what the earlier compare there wrote and this one did not (its manifest),
+    and nothing else: a user's own files in the folder stay (issue 17, item 6)."""
     require_engine("mujoco")
     out = tmp_path / "cmp"
-    (out / "trajectories").mkdir(parents=True)
-    (out / "plots").mkdir()
-    stale = [out / "trajectories" / "exudyn.csv", out / "plots" / "old_overlay.png"]
-    for f in stale:
-        f.write_text("from an earlier compare\n")
+    rc, _, _ = _cli(capsys, "compare", "--scenario", "paper_robot", "--engines", "kane,mujoco", "--duration", "0.05",
+                    "--repeats", "1", "--out", str(out), "--quiet")
+    assert rc == 0 and (out / "trajectories" / "kane.csv").is_file()
+    old_plots = {p.name for p in (out / "plots").iterdir()}
+    mine = [out / "trajectories" / "my_measurements.csv", out / "plots" / "my_thesis_figure.pdf", out / "notes.txt"]
+    for f in mine:
+        f.write_text("the user's own\n")
     rc, _, _ = _cli(capsys, "compare", "--scenario", "paper_robot", "--engines", "mujoco", "--duration", "0.05",
                     "--repeats", "1", "--out", str(out), "--quiet")
     assert rc == 0
-    assert not any(f.exists() for f in stale)
-    assert sorted(p.name for p in (out / "trajectories").iterdir()) == ["mujoco.csv", "reference.csv"]
-    assert any((out / "plots").iterdir())  # this run's plots are there
+    assert not (out / "trajectories" / "kane.csv").exists()  # the earlier run's, not written again
+    assert all(f.read_text() == "the user's own\n" for f in mine)  # never the user's
+    assert sorted(p.name for p in (out / "trajectories").iterdir()) == ["mujoco.csv", "my_measurements.csv",
+                                                                      "reference.csv"]
+    assert any((out / "plots").iterdir()) and old_plots  # this run's plots are there
     for p in out.rglob("*"):
-        if p.is_file():
-            assert not p.name.startswith(".")
+        if p.is_file():  # no temporary file left; the one hidden file is the tool's manifest
+            assert not p.name.startswith(".") or p.name == ".gyrowheel-manifest.json", p

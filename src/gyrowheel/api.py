@@ -63,7 +63,7 @@ def reference(scenario, *, duration: float | None = None, sample: float = 1e-3):
 
 
 def compare(scenario, engines=None, *, duration: float | None = None, sample: float = 1e-3,
-            settings: dict | None = None, repeats: int = 1, out=None, quiet: bool = True):
+            settings: dict | None = None, repeats: int = 1, out=None, parents: bool = False, quiet: bool = True):
     """Run the reference and each engine on ``scenario``; a
     :class:`~gyrowheel.harness.compare.Comparison` (``.reference``, ``.results``: one
     ``EngineResult`` per engine with ``status``, ``metrics`` and ``traj``).
@@ -71,7 +71,8 @@ def compare(scenario, engines=None, *, duration: float | None = None, sample: fl
     ``engines``: names (default: every engine that supports the scenario's features; one not
     installed comes back with status ``"missing"``). ``settings``: ``{engine: {key: value}}``.
     A named engine that does not support the scenario is refused before any run (EngineError).
-    ``out``: also write compare.md/.csv/.json, the trajectories and the plots there.
+    ``out``: also write compare.md/.csv/.json, the trajectories and the plots there (its parent
+    folder must exist unless ``parents``; gyrowheel.output says what else is refused).
     """
     from .harness import capabilities
     from .harness.compare import run_compare, write_compare
@@ -84,7 +85,7 @@ def compare(scenario, engines=None, *, duration: float | None = None, sample: fl
         capabilities.preflight(sc, names)
     cmp = run_compare(sc, names, sample=sample, settings=settings, repeats=repeats, quiet=quiet)
     if out is not None:
-        write_compare(cmp, out)
+        write_compare(cmp, out, parents=parents)
     return cmp
 
 

@@ -18,12 +18,12 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .output import OutputPathError, check_parent, file_mode, write_file
 
 __all__ = ["Trajectory", "STATE_COLUMNS", "write_atomic", "Stop", "OutputPathError", "check_parent",
            "file_mode"]
@@ -192,54 +192,7 @@ def _jsonable(x):
     return x
 
 
-class OutputPathError(ValueError):
-    """An output path that cannot be written as asked; the message names it."""
-
-
-def check_parent(path, parents: bool = False, what: str = "output") -> Path:
-    """The folder that ``path`` goes in: created (with its parents) when ``parents``, else it
-    must exist (OutputPathError naming it)."""
-    parent = Path(path).parent
-    if parents:
-        parent.mkdir(parents=True, exist_ok=True)
-    elif not parent.is_dir():
-        raise OutputPathError(f"{what} {str(path)!r}: the folder {str(parent)!r} does not exist "
-                              "(create it, or give --parents)")
-    return parent
-
-
-def file_mode() -> int:
-    """The mode a new file gets under the process's umask (0666 & ~umask)."""
-    mask = None
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    mask = int(line.split()[1], 8)
-                    break
-    except (OSError, ValueError):
-        pass
-    if mask is None:  # not Linux: read it by setting it (and back at once)
-        mask = os.umask(0o022)
-        os.umask(mask)
-    return 0o666 & ~mask
-
-
 def write_atomic(path, text: str, parents: bool = False) -> Path:
-    """Write a file so that it either appears whole or not at all, with the mode the umask
-    gives a new file. Its folder must exist unless ``parents`` (then it is created)."""
-    path = Path(path)
-    check_parent(path, parents)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", dir=path.parent)
-    try:
-        os.fchmod(fd, file_mode())
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    """Write a file so that it either appears whole or not at all (gyrowheel.output.write_file:
+    a symlink, FIFO, device or folder at the target is refused, never replaced)."""
+    return write_file(path, text, parents=parents)

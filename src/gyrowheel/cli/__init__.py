@@ -31,26 +31,44 @@ def build_parser() -> Parser:
     return ap
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C so that every run stops the same way."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
+    import signal
+
     from ..contract import EngineError, EngineUnavailable
-    from ..models.gyrover import ParamsError
-    from ..runloop import SampleGridError
-    from ..scenarios import ScenarioError
-    from ..settings import SettingsError
+    from ..output import clean_text
 
     ap = build_parser()
     args = ap.parse_args(argv)
+    old = None
+    try:
+        old = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave it
+        pass
     try:
         return int(args.func(args) or 0)
     except EngineUnavailable as e:
-        print(f"gyrowheel: {e}", file=sys.stderr)
+        print(f"gyrowheel: {clean_text(e)}", file=sys.stderr)
         return EXIT_UNAVAILABLE
-    except (CLIError, ScenarioError, SettingsError, ParamsError, EngineError, SampleGridError, ValueError) as e:
-        print(f"gyrowheel: error: {e}", file=sys.stderr)
+    except (CLIError, EngineError, ValueError) as e:  # ScenarioError, SettingsError, ... are ValueErrors
+        print(f"gyrowheel: error: {clean_text(e)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Terminated:
+        print("gyrowheel: terminated (SIGTERM); nothing unfinished was recorded as done", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
-        print("gyrowheel: interrupted", file=sys.stderr)
+        print("gyrowheel: interrupted; nothing unfinished was recorded as done", file=sys.stderr)
         return 130
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
 
 
 if __name__ == "__main__":

@@ -161,9 +161,15 @@ def load_scenario(args, name=None):
 
 def out_file(path, args, option: str = "--out") -> Path:
     """An output file: not a folder, and its folder exists (or --parents)."""
+    from ..output import OutputPathError, check_target
+
     out = Path(path)
-    if out.is_dir():
+    if out.is_dir() and not out.is_symlink():
         raise CLIError(f"{option} {str(out)!r} is a directory; give a file name")
+    try:
+        check_target(out, option)  # a symlink, FIFO or device there is refused, never replaced
+    except OutputPathError as e:
+        raise CLIError(str(e)) from None
     if not out.parent.is_dir() and not getattr(args, "parents", False):
         raise CLIError(f"{option} {str(out)!r}: the folder {str(out.parent)!r} does not exist "
                        "(create it, or give --parents)")
@@ -173,7 +179,7 @@ def out_file(path, args, option: str = "--out") -> Path:
 def out_dir(path, args, option: str = "--out") -> Path:
     """The command's own output folder: made if missing, but its parent must exist (or --parents)."""
     out = Path(path)
-    if out.exists() and not out.is_dir():
+    if (out.exists() or out.is_symlink()) and not out.is_dir():
         raise CLIError(f"{option} {str(out)!r} is a file; give a folder")
     if not out.parent.is_dir() and not getattr(args, "parents", False):
         raise CLIError(f"{option} {str(out)!r}: its parent folder {str(out.parent)!r} does not exist "

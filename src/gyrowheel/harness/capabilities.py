@@ -48,6 +48,11 @@ def unsupported(scenario, engine: str) -> list:
     """The features ``scenario`` needs that ``engine`` lacks (``rotor.free`` is a setting: only
     an engine that supports it has a setting that frees the rotor)."""
     sp = engines.spec(engine)
+    model = getattr(scenario, "model", None)
+    if model is not None and not sp.builds(model):
+        return [f"model.{model}"]  # the engine does not build the scenario's model at all
+    if sp.reference:
+        return []
     return [f for f in scenario_features(scenario) if f not in sp.supports]
 
 

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..models.gyrover.control import Circle, Line, travel_angle
+from ..output import mkdirs, safe_stem, savefig
 from ..trajectory import Trajectory
 
 __all__ = ["metrics", "versus", "path_of", "plot_closed_loop", "table_rows", "markdown", "compare_metrics",
@@ -119,7 +120,7 @@ def plot_closed_loop(trajs: dict, out_dir, name: str) -> list[Path]:
     import matplotlib.pyplot as plt
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    mkdirs(out_dir)
     files = []
     fig, ax = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
     for eng, tr in trajs.items():
@@ -136,8 +137,8 @@ def plot_closed_loop(trajs: dict, out_dir, name: str) -> list[Path]:
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(f"{name}: closed loop")
     fig.tight_layout()
-    p = out_dir / f"{name}_closed_loop.png"
-    fig.savefig(p, dpi=110)
+    p = out_dir / f"{safe_stem(name)}_closed_loop.png"
+    savefig(fig, p, dpi=110)
     plt.close(fig)
     files.append(p)
     fig, a = plt.subplots(figsize=(6, 6))
@@ -160,8 +161,8 @@ def plot_closed_loop(trajs: dict, out_dir, name: str) -> list[Path]:
     a.legend(fontsize=8)
     a.set_title(f"{name}: contact path")
     fig.tight_layout()
-    p = out_dir / f"{name}_floor.png"
-    fig.savefig(p, dpi=110)
+    p = out_dir / f"{safe_stem(name)}_floor.png"
+    savefig(fig, p, dpi=110)
     plt.close(fig)
     files.append(p)
     return files

@@ -20,6 +20,7 @@ from .. import metrics as mx
 from . import closed_loop
 from ..kane.engine import REFERENCE_SETTINGS
 from ..provenance import provenance
+from ..output import OutputDir, mkdirs, safe_stem
 from ..trajectory import Trajectory, _jsonable, write_atomic
 
 __all__ = ["REFERENCE_SETTINGS", "EngineResult", "Comparison", "run_compare",
@@ -164,7 +165,7 @@ def to_doc(cmp: Comparison) -> dict:
         "engines": [
             {"engine": r.engine, "status": r.status, "message": r.message, "settings": r.settings,
              "versions": r.versions, "metrics": r.metrics,
-             "trajectory": f"trajectories/{r.engine}.csv" if r.traj is not None else None}
+             "trajectory": f"trajectories/{safe_stem(r.engine)}.csv" if r.traj is not None else None}
             for r in cmp.results
         ],
         "command": cmp.command,
@@ -275,47 +276,48 @@ def text_table(doc: dict) -> str:
     return "\n".join(out)
 
 
-def write_compare(cmp: Comparison, out_dir, plots: bool = True) -> Path:
+def write_compare(cmp: Comparison, out_dir, plots: bool = True, parents: bool = True) -> Path:
     """trajectories/*.csv, compare.json (metrics + provenance), compare.csv, compare.md, plots/.
 
-    The folder is made consistent: trajectories and plots of an earlier compare there that this
-    one did not write (engines not run now) are removed."""
-    out = Path(out_dir)
-    (out / "trajectories").mkdir(parents=True, exist_ok=True)
-    written = {cmp.reference.write_csv(out / "trajectories" / "reference.csv").name}
-    for r in cmp.results:
-        if r.traj is not None:
-            written.add(r.traj.write_csv(out / "trajectories" / f"{r.engine}.csv").name)
-    _remove_stale(out / "trajectories", written, "*.csv")
-    doc = to_doc(cmp)
-    write_atomic(out / "compare.json", json.dumps(_jsonable(doc), indent=1, sort_keys=True) + "\n")
-    head = ["engine", "status", "settings"] + [k for k, _, _ in TABLE_COLUMNS]
-    lines = [",".join(head)]
-    for r in cmp.results:
-        vals = [r.engine, r.status, json.dumps(r.settings, sort_keys=True).replace(",", ";")]
-        vals += ["" if not isinstance(mx.get_metric(r.metrics, k, cmp.scenario.model, None), (int, float))
-                 else repr(float(mx.get_metric(r.metrics, k, cmp.scenario.model))) for k, _, _ in TABLE_COLUMNS]
-        lines.append(",".join(vals))
-    write_atomic(out / "compare.csv", "\n".join(lines) + "\n")
-    md = (f"# {cmp.scenario.name}: engines against the Kane reference over {cmp.scenario.duration:g} s\n\n"
-          + markdown_table(doc))
-    md += closed_loop.compare_section(cmp.reference, {r.engine: r.traj for r in cmp.results if r.traj is not None},
-                                      out / "plots", cmp.scenario.name) if plots else ""
-    write_atomic(out / "compare.md", md)
-    if plots:
-        from .plots import overlay_plots
+    Through :class:`gyrowheel.output.OutputDir`: names from data become safe file stems, every
+    write stays inside ``out_dir`` and follows no symlink, a second run into the same folder
+    refuses while this one runs. The folder is made consistent: the trajectories and plots that
+    an earlier compare there wrote (its manifest) and this one did not are removed, and nothing
+    else; compare.json goes first and is written last, so an interrupted rerun leaves no result
+    that mixes two runs. ``parents``: create missing parent folders of ``out_dir``."""
+    with OutputDir(out_dir, parents=parents) as od:
+        out = od.root
+        od.forget("compare.json")
+        mkdirs(out / "trajectories")
+        cmp.reference.write_csv(out / "trajectories" / "reference.csv")
+        for r in cmp.results:
+            if r.traj is not None:
+                r.traj.write_csv(out / "trajectories" / f"{safe_stem(r.engine)}.csv")
+        od.remove_stale("trajectories")
+        doc = to_doc(cmp)
+        head = ["engine", "status", "settings"] + [k for k, _, _ in TABLE_COLUMNS]
+        lines = [",".join(head)]
+        for r in cmp.results:
+            vals = [r.engine, r.status, _csv_cell(json.dumps(r.settings, sort_keys=True))]
+            vals += ["" if not isinstance(mx.get_metric(r.metrics, k, cmp.scenario.model, None), (int, float))
+                     else repr(float(mx.get_metric(r.metrics, k, cmp.scenario.model))) for k, _, _ in TABLE_COLUMNS]
+            lines.append(",".join(vals))
+        write_atomic(out / "compare.csv", "\n".join(lines) + "\n")
+        md = (f"# {cmp.scenario.name}: engines against the Kane reference over {cmp.scenario.duration:g} s\n\n"
+              + markdown_table(doc))
+        md += closed_loop.compare_section(cmp.reference, {r.engine: r.traj for r in cmp.results if r.traj is not None},
+                                          out / "plots", cmp.scenario.name) if plots else ""
+        write_atomic(out / "compare.md", md)
+        if plots:
+            from .plots import overlay_plots
 
-        paths = overlay_plots(cmp.reference, {r.engine: r.traj for r in cmp.results if r.traj is not None},
-                              out / "plots", cmp.scenario.name)
-        _remove_stale(out / "plots", {Path(p).name for p in paths}, "*")
-    else:
-        _remove_stale(out / "plots", set(), "*")
+            overlay_plots(cmp.reference, {r.engine: r.traj for r in cmp.results if r.traj is not None},
+                          out / "plots", cmp.scenario.name)
+        od.remove_stale("plots")
+        write_atomic(out / "compare.json", json.dumps(_jsonable(doc), indent=1, sort_keys=True) + "\n")
     return out
 
 
-def _remove_stale(folder: Path, keep: set, pattern: str) -> None:
-    """Remove the files in ``folder`` matching ``pattern`` that are not in ``keep`` (names)."""
-    if folder.is_dir():
-        for f in folder.glob(pattern):
-            if f.is_file() and f.name not in keep:
-                f.unlink()
+def _csv_cell(text: str) -> str:
+    """One CSV field (RFC 4180: quoted, quotes doubled), so that a JSON cell reads back as JSON."""
+    return '"' + text.replace('"', '""') + '"'

@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import ScalarFormatter  # noqa: E402
 
+from ..output import savefig  # noqa: E402
 from ..trajectory import Trajectory  # noqa: E402
 
 __all__ = ["draw_series", "zoom_inset", "engine_style", "REFERENCE_STYLE", "DPI", "title", "panel", "save",
@@ -80,10 +81,10 @@ def _axes_boxes(fig) -> list:
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
     boxes = _axes_boxes(fig)
-    tmp = path.with_name("." + path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=DPI, metadata={"gyrowheel:axes": json.dumps(boxes)})
-    plt.close(fig)
-    tmp.replace(path)
+    try:
+        savefig(fig, path, dpi=DPI, metadata={"gyrowheel:axes": json.dumps(boxes)})
+    finally:
+        plt.close(fig)
     return path
 
 

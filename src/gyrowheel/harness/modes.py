@@ -21,6 +21,7 @@ re, im), modes.json (boundaries, per-engine summaries, provenance), modes.png.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import time
@@ -29,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..models.gyrover.linear import linearise, operating_point, pair_square, reduced, spectrum
+from ..output import mkdirs, savefig, write_file
 from ..provenance import provenance
 from ..scenarios import Scenario, from_dict
 from .spectra import fit_pair
@@ -401,17 +403,16 @@ def _packages(names) -> tuple:
 def write_modes(res: dict, out_dir, command: list[str] | None = None) -> Path:
     """modes.csv, modes.json and modes.png in ``out_dir``."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    mkdirs(out)
     key = res["key"]
     fields = ["engine", key] + [f for f in CSV_FIELDS if f != "engine"]
-    tmp = out / "modes.csv.tmp"
-    with tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
-        w.writeheader()
-        for r in res["reference_rows"] + res["engine_rows"]:
-            w.writerow({k: ("" if (isinstance(r.get(k), float) and not math.isfinite(r[k])) else r.get(k, ""))
-                        for k in fields})
-    tmp.replace(out / "modes.csv")
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore")
+    w.writeheader()
+    for r in res["reference_rows"] + res["engine_rows"]:
+        w.writerow({k: ("" if (isinstance(r.get(k), float) and not math.isfinite(r[k])) else r.get(k, ""))
+                    for k in fields})
+    write_file(out / "modes.csv", buf.getvalue())
     doc = {
         "about": res["about"],
         "sweep": {"key": key, "values": res["values"]},
@@ -426,9 +427,7 @@ def write_modes(res: dict, out_dir, command: list[str] | None = None) -> Path:
         "command": command or [],
         "provenance": provenance(_packages(sorted({r["engine"] for r in res["engine_rows"]}))),
     }
-    tmp = out / "modes.json.tmp"
-    tmp.write_text(json.dumps(_json_safe(doc), indent=1))
-    tmp.replace(out / "modes.json")
+    write_file(out / "modes.json", json.dumps(_json_safe(doc), indent=1))
     modes_plot(res, out / "modes.png")
     return out
 
@@ -484,6 +483,8 @@ def modes_plot(res: dict, path) -> Path:
     ax.set_title(f"modes about the {res['about']} motion: {res['scenario'].get('name', '')}")
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    try:
+        savefig(fig, path, dpi=130)
+    finally:
+        plt.close(fig)
     return Path(path)

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import metrics as mx  # noqa: E402
+from ..output import mkdirs  # noqa: E402
 from .drawing import (REFERENCE_STYLE, _contact_path, _headroom, _period_guess, _save,  # noqa: E402
                             draw_series, engine_style, zoom_inset)
 
@@ -69,7 +70,7 @@ def overlay_plots(ref, trajs: dict, out_dir, scenario: str) -> list[Path]:
     too fast for the pixels, with a zoom), the contact path (start, end, zoom), the errors
     (engine minus reference) on log axes, and the invariant's |drift| on a log axis."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    mkdirs(out)
     paths = []
     items = plot_order(ref, trajs)
     lean, heading, path = _roles(ref)
@@ -227,7 +228,7 @@ def work_precision_plots(table, out_dir, metric: str = "err_lean_max") -> list[P
     engine and variant, per scenario; and error against the step size with the fitted order.
     Runs that stopped early (fell, failed) are left out of the lines and counted in the legend."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    mkdirs(out)
     paths = []
     # one figure per scenario and horizon: errors over different durations are not comparable
     scen = sorted({(r["scenario"], _horizon(r)) for r in table})

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from importlib import resources
 from pathlib import Path
 
 from .. import models
+from ..output import OutputDir, clean_text, mkdirs, safe_stem
 from ..trajectory import Trajectory, write_atomic
 from . import bench as bn
 from . import verdict as vd
@@ -87,6 +89,19 @@ def _provenance_rows(prov: dict) -> list[list[str]]:
 # ("pre", text) ("md", text)
 
 
+def _inside(base: Path, rel, doc_path: Path) -> Path:
+    """A file named by a stored result: it must lie inside the result's folder (a crafted
+    ``../..`` or absolute path is refused, naming the file that gave it)."""
+    if not isinstance(rel, str) or not rel:
+        raise ValueError(f"{doc_path}: a trajectory entry is not a file name: {rel!r}")
+    p = (base / rel).resolve()
+    try:
+        p.relative_to(base.resolve())
+    except ValueError:
+        raise ValueError(f"{doc_path}: trajectory {rel!r} lies outside its folder {str(base)!r}") from None
+    return p
+
+
 def _suite_name(f: Path) -> str:
     """A suite file as ``models/<model>/cases/<file>`` (where it lives in the package)."""
     parts = Path(f).parts
@@ -142,7 +157,7 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
         raise ValueError(f"results directory {str(results_dir)!r}: no compare.json, bench.csv or trajectory under it")
     out = Path(out_dir)
     figs = out / "figures"
-    figs.mkdir(parents=True, exist_ok=True)
+    mkdirs(figs)
     loaded = sorted(((json.loads(cj.read_text()), cj) for cj in compares), key=lambda x: _order(x[0]))
     blocks = [("h", 1, "gyrowheel validation report"),
               ("p", "Every engine against the analytic Kane reference (rtol = atol = 1e-12) on the Gyrover-type "
@@ -154,7 +169,7 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
     for doc, cj in loaded:
         base = cj.parent
         sc = doc["scenario"]
-        tag = sc["name"]
+        tag = safe_stem(sc["name"])  # a folder name from data: a safe stem, never a path
         while tag in used:
             tag += "_"
         used.add(tag)
@@ -162,8 +177,9 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
         blocks += [("h", 2, f"{sc['name']}: engines against the reference over {sc['duration']:g} s"),
                    ("p", sc.get("description", "")), ("p", f"Results: `{_rel(base, Path(results_dir))}`"),
                    ("md", markdown_table(doc))]
-        ref = Trajectory.read_csv(base / doc["reference"]["trajectory"])
-        trajs = {e["engine"]: Trajectory.read_csv(base / e["trajectory"]) for e in doc["engines"] if e.get("trajectory")}
+        ref = Trajectory.read_csv(_inside(base, doc["reference"]["trajectory"], cj))
+        trajs = {e["engine"]: Trajectory.read_csv(_inside(base, e["trajectory"], cj))
+                 for e in doc["engines"] if e.get("trajectory")}
         blocks.append(("plot", "compare", {"ref": ref, "trajs": trajs, "scenario": sc["name"]}))
         for p in overlay_plots(ref, trajs, fdir, sc["name"]):
             blocks.append(("img", _rel(p, out), p.stem))
@@ -173,7 +189,7 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
             if name == "reference":
                 pf = model_figures(tr, fdir / "model_figures", prefix="reference_", label="reference (Kane, rtol 1e-12)")
             else:
-                pf = model_figures(tr, fdir / "model_figures", prefix=f"{name}_", reference=ref)
+                pf = model_figures(tr, fdir / "model_figures", prefix=f"{safe_stem(name)}_", reference=ref)
             links.append([name] + [f"[{p.stem.split('_', 1)[1]}]({_rel(p, out)})" for p in pf])
         blocks += [("h", 3, "The paper's figures, each engine on the reference"),
                    ("table", ["run", "coordinates", "contact path", "rates"], links)]
@@ -294,30 +310,48 @@ def _md_table(head, rows) -> str:
     return "\n".join(lines)
 
 
+def safe_md(text) -> str:
+    """Text for report.md: no raw HTML (a ``<`` that could open a tag is escaped), links only
+    http(s), anchors and relative paths (others become text), no control characters but newlines."""
+    from .report_html import safe_url
+
+    s = "\n".join(clean_text(line) for line in str(text).split("\n"))
+    s = re.sub(r"<(?=[A-Za-z/!?])", "&lt;", s)
+
+    def link(m):
+        return m.group(0) if safe_url(m.group(2)) else f"{m.group(1)} (`{m.group(2)}`)"
+
+    return re.sub(r"\[([^\]]+)\]\(([^)]+)\)", link, s)
+
+
 def render_markdown(blocks) -> str:
     md = []
     for b in blocks:
         if b[0] == "h":
-            md += ["#" * b[1] + " " + b[2], ""]
+            md += ["#" * b[1] + " " + safe_md(b[2]), ""]
         elif b[0] in ("p", "md"):
             if b[1]:
-                md += [b[1], ""]
+                md += [safe_md(b[1]), ""]
         elif b[0] == "table":
-            md += [_md_table(b[1], b[2]), ""]
+            md += [safe_md(_md_table(b[1], b[2])), ""]
         elif b[0] == "img":
             md += [f"![{b[2]}]({b[1]})", ""]
         elif b[0] == "pre":
-            md += ["```", b[1], "```", ""]
+            md += ["```", "\n".join(clean_text(line) for line in str(b[1]).split("\n")).replace("```", "` ` `"),
+                   "```", ""]
     return "\n".join(md) + "\n"
 
 
-def write_report(results_dir, out_dir) -> Path:
+def write_report(results_dir, out_dir, parents: bool = True) -> Path:
     """report.md and report.html (self-contained) under out_dir; returns report.md's path."""
     from .report_html import render_html
 
-    out = Path(out_dir)
-    blocks, appendix, verdicts = build_report(results_dir, out)
-    md = render_markdown(blocks + appendix)
-    html = render_html(blocks, appendix, out)
-    write_atomic(out / "report.html", html)
-    return write_atomic(out / "report.md", md)
+    with OutputDir(out_dir, parents=parents) as od:
+        out = od.root
+        od.forget("report.md")
+        blocks, appendix, verdicts = build_report(results_dir, out)
+        md = render_markdown(blocks + appendix)
+        html = render_html(blocks, appendix, out)
+        od.remove_stale("figures")
+        write_atomic(out / "report.html", html)
+        return write_atomic(out / "report.md", md)

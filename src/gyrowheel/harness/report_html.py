@@ -35,10 +35,26 @@ _DASH = {"reference": "solid", "kane": "solid", "mujoco": "dash", "pybullet": "d
          "pinocchio": "dot", "exudyn": "longdashdot", "drake": "longdash"}
 
 
+def safe_url(url: str) -> bool:
+    """A link the report may make clickable: http(s), an anchor, or a relative path; never a
+    script (``javascript:``), a ``data:`` URL or any other scheme, nor a protocol-relative one."""
+    u = _h.unescape(url).strip()
+    if re.match(r"(?i)https?://", u):
+        return True
+    if u.startswith("//") or re.match(r"[A-Za-z][A-Za-z0-9+.-]*:", u) or any(ord(c) < 32 for c in u):
+        return False
+    return True
+
+
+def _link(m) -> str:
+    text, url = m.group(1), m.group(2)
+    return f'<a href="{url}">{text}</a>' if safe_url(url) else f"{text} (<code>{url}</code>)"
+
+
 def _inline(s: str) -> str:
     s = _h.escape(s)
     s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
-    s = re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', s)
+    s = re.sub(r"\[([^\]]+)\]\(([^)]+)\)", _link, s)
     return re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", s)
 
 

@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 
+from ..output import mkdirs, savefig  # noqa: E402
 from .cluster import read_rows  # noqa: E402
 
 __all__ = ["heatmaps", "PANELS", "grid_columns"]
@@ -89,7 +90,7 @@ def _num(v) -> float:
 
 
 def _slug(s: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.=-]+", "_", s).strip("_")[:80] or "x"
+    return re.sub(r"[^A-Za-z0-9_.=-]+", "_", s).lstrip(".").strip("_")[:80] or "x"
 
 
 def _edges(v: np.ndarray) -> np.ndarray:
@@ -117,7 +118,7 @@ def heatmaps(sweep_csv, out_dir, prefix: str = "sweep") -> list[Path]:
     cols = [c for c in cols if c not in fixed]
     note = ", ".join(f"{c}={rows[0].get(c)}" for c in fixed)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    mkdirs(out)
     scen = rows[0].get("scenario", "")
     groups: dict = {}
     for r in rows:
@@ -173,7 +174,7 @@ def _map2d(rs, cx, cy, path: Path, title: str, pan=PANELS) -> Path:
         a.set_ylabel(cy)
         a.set_title(ttl, fontsize=9)
     fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -195,6 +196,6 @@ def _lines1d(rs, cx, path: Path, title: str, pan=PANELS) -> Path:
     a.grid(alpha=0.3, which="both")
     a.legend(fontsize=7)
     a.set_title(title, fontsize=10)
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     plt.close(fig)
     return path

@@ -16,6 +16,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ...output import mkdirs
 from ...trajectory import Trajectory
 from ..drawing import REFERENCE_STYLE, contact_path, engine_style, invariant_panel, panel, save, title
 
@@ -64,7 +65,7 @@ def generic_figures(traj: Trajectory, out_dir, prefix: str = "", reference: Traj
     from ... import models
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    mkdirs(out)
     name = traj.meta.get("engine", "engine")
     is_ref = reference is None or reference is traj
     est = dict(color="C0", lw=1.1, zorder=3) if is_ref else engine_style(name)

@@ -14,6 +14,7 @@ import numpy as np
 
 from ...models.gyrover.kinematics import coordinate_rates
 from ...models.gyrover.params import Params
+from ...output import mkdirs
 from ...trajectory import Trajectory
 from ..drawing import REFERENCE_STYLE, engine_style
 from ..drawing import contact_path as _contact_path
@@ -46,7 +47,7 @@ def figures(traj: Trajectory, out_dir, prefix: str = "", reference: Trajectory |
     the Kane reference on the same scenario) under it when given; ``label`` names the run in the
     legends (default: its engine); returns their paths."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    mkdirs(out)
     disk = is_disk(traj)
     n0 = 5 if disk else 2
     body = "rolling disk" if disk else "one-wheel robot"
