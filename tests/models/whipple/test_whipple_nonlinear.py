@@ -324,6 +324,7 @@ def test_compiled_integrator_matches_scipy():
                     rtol=1e-12, atol=1e-12)
     assert sol.success
     assert np.abs(run.x[:, 3]).max() > 0.05  # it leans
-    # the same method and controller, different round-off: agreement to ~ the tolerance
+    # the same method, controller and dense output (SciPy's, on the shared kernels): they differ
+    # by rounding only (3e-14 when written), far below the 1e-12 tolerance's error (~3e-11 here)
     err = np.abs(run.x - sol.y.T).max()
-    assert err < 1e-9, err
+    assert err < 1e-12, err

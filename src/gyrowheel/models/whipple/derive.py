@@ -208,7 +208,7 @@ def build_system(s: Symbols | None = None) -> dict:
 
 @functools.lru_cache(maxsize=None)
 def derive() -> WhippleModel:
-    """Run the derivation (about a minute); cached per process. The compiled model lives in
+    """Run the derivation (about 20 s); cached per process. The compiled model lives in
     ``equations.py`` (printed by ``codegen``) and ``dynamics.py``."""
     s = symbols()
     fr = build_system(s)
@@ -244,7 +244,6 @@ def derive() -> WhippleModel:
     T = sum(bd.kinetic_energy(N) for bd in fr["bodies"]).subs(qd_to_u)
     g = s.par["g"]
     V = -g * sum(bd.mass * bd.masscenter.pos_from(fr["O"]).dot(N.z) for bd in fr["bodies"])
-    V = V.subs({s.q[0]: 0, s.q[1]: 0})  # (x, y do not enter; written out for clarity)
     frames = dict(fr, KM=KM, kd=kd, constraints=cons)
     return WhippleModel(s, Mf, ff, A, b, hol, rates, T, V, frames)
 
@@ -270,7 +269,6 @@ def reduced_equations(m: WhippleModel, subs: dict | None = None):
     M~ = T^T Mf T, f~ = T^T (ff - Mf c_full). ``subs`` as in :func:`dependent_speeds` (give the
     speeds too, and the substitution is made everywhere before the algebra).
     """
-    s = m.sym
     Mf, ff, A, b = m.mass_matrix, m.forcing, m.constraint_matrix, m.constraint_bias
     if subs:
         Mf, ff, A, b = (X.xreplace(subs) for X in (Mf, ff, A, b))
@@ -287,5 +285,4 @@ def reduced_equations(m: WhippleModel, subs: dict | None = None):
         c[i] = c_dep[k]
     Mt = Tm.T * Mf * Tm
     ft = Tm.T * (ff - Mf * c)
-    del s
     return Mt, ft, Asr
