@@ -295,8 +295,10 @@ def check_compare(engine_names, data: bytes, force: bool, folder: Path) -> str:
     for r in doc["engines"]:
         assert r["status"] in ("ok", "error", "missing"), r
         assert r["status"] != "error" or r.get("message"), r
-    tmp = [p for p in out.rglob(".*") if p.is_file()]
+    # no temporary file left behind; the one hidden file is the tool's manifest (gyrowheel.output)
+    tmp = [p for p in out.rglob(".*") if p.is_file() and p.name != ".gyrowheel-manifest.json"]
     assert not tmp, f"temporary files left: {tmp}"
+    assert not (out / ".gyrowheel.lock").exists()  # the lock is released, whatever the outcome
     return "exit0_compare"
 
 

@@ -96,9 +96,9 @@ def test_bench_appends_resumes_and_keeps_rows_on_interrupt(tmp_path, monkeypatch
         return real(*a, **k)
 
     monkeypatch.setattr(bn, "_measure", interrupting)
-    c3 = bn.run_bench(tmp_path, ["paper_disk"], ["kane"], duration=1.0, repeats=1, sweeps=sweeps, quiet=True)
-    assert c3.get("interrupted")
-    assert len(bn.wide(bn.load_rows(tmp_path / "bench.csv"))) == 5
+    with pytest.raises(KeyboardInterrupt):  # the interrupt goes on to the caller (the CLI exits 130)
+        bn.run_bench(tmp_path, ["paper_disk"], ["kane"], duration=1.0, repeats=1, sweeps=sweeps, quiet=True)
+    assert len(bn.wide(bn.load_rows(tmp_path / "bench.csv"))) == 5  # the finished one kept, the interrupted not
     with open(tmp_path / "bench.csv") as fh:
         assert next(csv.reader(fh)) == bn.FIELDS  # one header, appended rows
     summ = bn.summary(bn.wide(bn.load_rows(tmp_path / "bench.csv")))

@@ -263,6 +263,13 @@ class OutputDir:
         self.previous: set = set()
         self._tokens = []
         self._locked = False
+        self.created = False
+        self._abandon = False
+
+    def abandon(self) -> None:
+        """On leaving the block, remove what this run wrote (a run that did nothing worth
+        keeping), and the folder itself when this run created it and nothing else is in it."""
+        self._abandon = True
 
     def __enter__(self) -> "OutputDir":
         g = self.given
@@ -278,6 +285,7 @@ class OutputDir:
                 raise OutputPathError(f"{self.what} {str(g)!r}: the folder {str(parent)!r} does not exist "
                                       "(create it, or give --parents)")
             mkdirs(g, self.what)
+            self.created = True
         self.root = Path(os.path.realpath(g))
         self._lock()
         self.previous = self._read_manifest()
@@ -288,6 +296,24 @@ class OutputDir:
         for tok in reversed(self._tokens):
             tok.var.reset(tok)
         self._tokens = []
+        if self._abandon:
+            for rel in self.written - self.previous:
+                try:
+                    if stat.S_ISREG(os.lstat(self.root / rel).st_mode):
+                        os.unlink(self.root / rel)
+                except FileNotFoundError:
+                    pass
+            self._unlock()
+            if self.created:
+                try:
+                    os.unlink(self.root / MANIFEST)
+                except FileNotFoundError:
+                    pass
+                try:
+                    os.rmdir(self.root)
+                except OSError:  # not empty: something else is there
+                    pass
+            return
         try:
             # the manifest keeps what this run wrote and what the earlier ones wrote that is still there
             keep = {p for p in self.previous | self.written if (self.root / p).is_file()}
@@ -382,3 +408,22 @@ class OutputDir:
                 pass
             self.previous.discard(rel)
             self.written.discard(rel)
+
+
+_STREAM_CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f]")  # all but \t \n \r
+
+
+class CleanStream:
+    """A text stream that shows control characters (escape sequences, bells) as ``\\xNN``
+    instead of sending them to the terminal; tab, newline and carriage return (progress lines)
+    pass. The CLI writes its stdout and stderr through it, so that text from data (a scenario's
+    name or description) can never drive the terminal."""
+
+    def __init__(self, stream):
+        self._s = stream
+
+    def write(self, text) -> int:
+        return self._s.write(_STREAM_CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", str(text)))
+
+    def __getattr__(self, name):
+        return getattr(self._s, name)

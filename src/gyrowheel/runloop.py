@@ -219,14 +219,17 @@ def _extra_at(E: dict, T: np.ndarray, j: int, t: float) -> dict:
 def run(stepper: Stepper, scenario, t_samples: np.ndarray, *,
         progress: Callable[[float], None] | None = None, controller=None,
         max_wall_s: float | None = None, max_steps: int | None = None,
-        notice: Callable[[str], None] | None = None) -> RunResult:
+        notice: Callable[[str], None] | None = None, interrupts: dict | None = None) -> RunResult:
     """Run ``stepper`` over ``t_samples`` (s, increasing, from 0); see the module docstring.
 
     ``max_wall_s`` (wall s) and ``max_steps`` (the engine's own steps, ``stepper.stats()["steps"]``)
     are budgets: when one is spent the run stops cleanly with reason ``budget`` and keeps the
     rows so far; each is checked after every advance (a fixed-step engine overshoots by at most
     one advance; with a budget set an advance spans at most ~ADVANCE_STEPS steps). ``notice``
-    gets one-line notices (the step size collapsed: the problem became stiff)."""
+    gets one-line notices (the step size collapsed: the problem became stiff). ``interrupts``:
+    ``{"hit": [...], "deferred": bool}`` shared with a signal handler (engines.simulate): the run
+    loop defers signals while the engine advances and stops with reason ``interrupted`` after the
+    advance one came in."""
     t_samples = np.ascontiguousarray(t_samples, dtype=float)
     t_end = float(t_samples[-1])
     spec = scenario.spec
@@ -291,8 +294,17 @@ def run(stepper: Stepper, scenario, t_samples: np.ndarray, *,
         k_hi = int(np.searchsorted(t_samples, target + tol, side="right"))
         want = t_samples[out.k:k_hi]
         w_adv = time.perf_counter()
-        seg = stepper.advance(target, want)
+        if interrupts is not None:
+            interrupts["deferred"] = True
+        try:
+            seg = stepper.advance(target, want)
+        finally:
+            if interrupts is not None:
+                interrupts["deferred"] = False
         w_adv = time.perf_counter() - w_adv
+        if interrupts is not None and interrupts["hit"]:
+            stop = Stop("interrupted", t_prev, stop_message("interrupted", t_prev, detail="interrupted by a signal"))
+            break
         t_before = t_prev
         stop, t_prev, x_prev, e_prev = _take(seg, out, t_prev, x_prev, e_prev, target, tol, events, scenario,
                                              t_samples)

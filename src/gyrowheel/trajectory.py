@@ -39,7 +39,8 @@ MAGIC = "# gyrowheel-trajectory "
 class Stop:
     """Why a run ended: ``end`` (reached the duration), ``fall`` (|q2| reached the scenario's
     fall angle), ``domain`` (cos q2 -> 0 or a non-finite state), ``error`` (the engine failed),
-    ``budget`` (the wall-time or step budget was spent; the rows so far are kept)."""
+    ``budget`` (the wall-time or step budget was spent; the rows so far are kept),
+    ``interrupted`` (SIGINT or SIGTERM: never stored as a result; engines.simulate raises)."""
 
     reason: str
     t: float

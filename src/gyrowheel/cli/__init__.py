@@ -40,10 +40,20 @@ def _on_sigterm(signum, frame):
 
 
 def main(argv=None) -> int:
-    import signal
-
     from ..contract import EngineError, EngineUnavailable
-    from ..output import clean_text
+    from ..output import CleanStream, clean_text
+
+    out0, err0 = sys.stdout, sys.stderr
+    if not isinstance(out0, CleanStream):
+        sys.stdout, sys.stderr = CleanStream(out0), CleanStream(err0)
+    try:
+        return _main(argv, EngineError, EngineUnavailable, clean_text)
+    finally:
+        sys.stdout, sys.stderr = out0, err0
+
+
+def _main(argv, EngineError, EngineUnavailable, clean_text) -> int:
+    import signal
 
     ap = build_parser()
     args = ap.parse_args(argv)

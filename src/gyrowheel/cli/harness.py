@@ -41,6 +41,7 @@ def cmd_bench(args) -> int:
     from .. import engines
     from ..harness.bench import load_rows, run_bench, summary_markdown, wide
     from ..harness.plots import work_precision_plots
+    from ..output import write_file as write_atomic
 
     names = engine_list(args.engines, engines.names())
     sets = engine_settings(args, names)
@@ -58,13 +59,10 @@ def cmd_bench(args) -> int:
                            sample=args.sample, quiet=args.quiet, fixed=sets)
     rec = wide(load_rows(Path(args.out) / "bench.csv"))
     work_precision_plots(rec, Path(args.out) / "plots")
-    (Path(args.out) / "bench_summary.md").write_text(summary_markdown(rec))
+    write_atomic(Path(args.out) / "bench_summary.md", summary_markdown(rec))
     print(summary_markdown(rec))
     print(f"configurations: {counts['configurations']}, run now: {counts['run']}, already done: "
           f"{counts['skipped_done']}, failed: {counts['failed']}; results: {args.out}/bench.csv")
-    if counts.get("interrupted"):
-        print("interrupted: finished rows are kept; run the same command again to resume", file=sys.stderr)
-        return 130
     return 0
 
 

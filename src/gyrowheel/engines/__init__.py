@@ -105,11 +105,14 @@ def simulate(name: str, scenario, settings: dict | None = None, *, duration: flo
     if hasattr(controller, "reset"):
         controller.reset()  # one controller object: the same ticks from the same state in every engine
     t0 = time.perf_counter()
-    stepper = sp.make(scenario, settings)
-    t1 = time.perf_counter()
-    res: RunResult = run(stepper, scenario, t_samples, progress=progress, controller=controller,
-                         max_wall_s=max_wall_s, max_steps=max_steps,
-                         notice=None if notice is None else (lambda m: notice(f"{name}: {m}")))
+    with _interrupts() as guard:
+        stepper = sp.make(scenario, settings)
+        t1 = time.perf_counter()
+        res: RunResult = run(stepper, scenario, t_samples, progress=progress, controller=controller,
+                             max_wall_s=max_wall_s, max_steps=max_steps,
+                             notice=None if notice is None else (lambda m: notice(f"{name}: {m}")),
+                             interrupts=guard)
+    _reraise(guard["hit"])  # the run stopped at the advance the signal came in; nothing of it is returned
     t2 = time.perf_counter()
     extra = dict(res.extra)
     # the model's invariant columns; a free rotor reports its spin rate (column q8dot) and the
@@ -148,6 +151,54 @@ def simulate(name: str, scenario, settings: dict | None = None, *, duration: flo
         meta["controller"] = controller.spec.describe()
     return Trajectory(t=res.t, q=res.q, u=res.u, extra=extra, meta=meta, coordinates=model.coordinates,
                       speeds=model.speeds)
+
+
+@contextlib.contextmanager
+def _interrupts():
+    """SIGINT and SIGTERM during a run: recorded, and while the engine advances (``deferred``,
+    set by the run loop) not raised inside it (an engine's own loop could catch the exception,
+    as Exudyn's solver did, or compiled code could not take it); the run loop then stops after
+    that advance and :func:`_reraise` raises what the usual handler raises (Ctrl-C:
+    KeyboardInterrupt). Outside an advance the usual handler acts at once. Main thread only."""
+    import signal
+    import threading
+
+    guard: dict = {"hit": [], "deferred": False}
+    if threading.current_thread() is not threading.main_thread():
+        yield guard
+        return
+    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def handler(signum, frame):
+        guard["hit"].append((signum, old.get(signum)))
+        if guard["deferred"]:
+            return
+        prev = old.get(signum)
+        if callable(prev):
+            prev(signum, frame)
+        raise KeyboardInterrupt
+
+    try:
+        for s_ in old:
+            signal.signal(s_, handler)
+    except (ValueError, OSError):
+        yield guard
+        return
+    try:
+        yield guard
+    finally:
+        for s_, h in old.items():
+            signal.signal(s_, h)
+
+
+def _reraise(hit: list) -> None:
+    """Raise what the first recorded signal's handler raises (KeyboardInterrupt for Ctrl-C)."""
+    if not hit:
+        return
+    signum, prev = hit[0]
+    if callable(prev):
+        prev(signum, None)
+    raise KeyboardInterrupt
 
 
 def _invariant(model, free: bool) -> str | None:

@@ -23,6 +23,7 @@ from .. import engines as eng
 from .. import metrics as mx
 from ..progress import Progress
 from ..provenance import provenance
+from ..output import OutputDir, check_target
 from ..trajectory import write_atomic
 from ..kane.engine import REFERENCE_SETTINGS
 
@@ -157,15 +158,21 @@ def summary_markdown(records, thresholds=(1e-3, 1e-6)) -> str:
 
 def run_bench(out_dir, scenario_names=("paper_robot", "paper_disk"), engine_names=None, *,
               duration: float = 3.0, repeats: int = 3, sample: float = 1e-3, sweeps: dict | None = None,
-              fixed: dict | None = None, quiet: bool = False) -> dict:
+              fixed: dict | None = None, quiet: bool = False, parents: bool = True) -> dict:
     """Run the sweeps, appending to out_dir/bench.csv; returns counts (run, skipped, failed).
 
     ``sweeps``: engine -> variants (default: what each engine declares); ``fixed``: engine ->
     settings held in every run of that engine (``--set``)."""
     from .. import scenarios
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    with OutputDir(out_dir, parents=parents) as od:
+        return _run_bench(od.root, scenario_names, engine_names, duration=duration, repeats=repeats, sample=sample,
+                          sweeps=sweeps, fixed=fixed, quiet=quiet)
+
+
+def _run_bench(out: Path, scenario_names, engine_names, *, duration, repeats, sample, sweeps, fixed, quiet) -> dict:
+    from .. import scenarios
+
     table = out / "bench.csv"
     engine_names = list(engine_names or eng.names())
     for e in engine_names:
@@ -205,12 +212,14 @@ def run_bench(out_dir, scenario_names=("paper_robot", "paper_disk"), engine_name
     todo = [j for j in jobs if j[6] not in have]
     counts = {"configurations": len(jobs), "skipped_done": len(jobs) - len(todo), "run": 0, "failed": 0}
     prov_path = out / "bench_provenance.jsonl"
+    check_target(prov_path, "provenance")
     with open(prov_path, "a") as ph:
         ph.write(json.dumps({"created_utc": _now(), "command": sys.argv, "duration": duration, "repeats": repeats,
                              "provenance": provenance(tuple(d for e in engine_names for d, _ in eng.spec(e).packages))}, default=str) + "\n")
     refs = {}
     prog = Progress("bench", len(todo), unit="runs", enabled=not quiet)
     new_file = not table.is_file() or table.stat().st_size == 0
+    check_target(table, "bench table")  # never appended through a symlink, into a FIFO or a device
     with open(table, "a", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=FIELDS)
         if new_file:
@@ -230,10 +239,9 @@ def run_bench(out_dir, scenario_names=("paper_robot", "paper_disk"), engine_name
                 if rows and rows[0]["note"].startswith("error"):
                     counts["failed"] += 1
                 prog(i + 1)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # the finished configurations are kept; the one under way is not written
             prog.close()
-            counts["interrupted"] = True
-            return counts
+            raise
     prog.close()
     return counts
 

@@ -26,6 +26,7 @@ rows returned are always the parsed CSV form, so a first run and a rerun return 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -35,6 +36,8 @@ import time
 import traceback
 import warnings
 from pathlib import Path
+
+from ..output import check_target, write_file
 
 __all__ = ["run_tasks", "TaskError", "read_rows", "default_workers", "auto_batch", "EtaBar"]
 
@@ -156,14 +159,11 @@ class _RowFile:
 
     def _rewrite(self, rows: list[dict] | None = None) -> None:
         old = read_rows(self.path, parse=False) if rows is None else rows
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with open(tmp, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=self.fields, restval="")
-            w.writeheader()
-            w.writerows(old)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.path)
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=self.fields, restval="")
+        w.writeheader()
+        w.writerows(old)
+        write_file(self.path, buf.getvalue(), what="rows")  # atomic; a symlink or FIFO there is refused
 
     def append(self, cell_rows: list[dict]) -> None:
         if self.path is None or not cell_rows:
@@ -174,6 +174,7 @@ class _RowFile:
             self.fields += list(dict.fromkeys(new))
             if not fresh:
                 self._rewrite()
+        check_target(self.path, "rows")  # never appended through a symlink, into a FIFO or a device
         with open(self.path, "a", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=self.fields, restval="")
             if fresh:

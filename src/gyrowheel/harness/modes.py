@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..models.gyrover.linear import linearise, operating_point, pair_square, reduced, spectrum
-from ..output import mkdirs, savefig, write_file
+from ..output import OutputDir, savefig, write_file
 from ..provenance import provenance
 from ..scenarios import Scenario, from_dict
 from .spectra import fit_pair
@@ -400,10 +400,13 @@ def _packages(names) -> tuple:
     return tuple(dict.fromkeys(out))
 
 
-def write_modes(res: dict, out_dir, command: list[str] | None = None) -> Path:
-    """modes.csv, modes.json and modes.png in ``out_dir``."""
-    out = Path(out_dir)
-    mkdirs(out)
+def write_modes(res: dict, out_dir, command: list[str] | None = None, parents: bool = True) -> Path:
+    """modes.csv, modes.json and modes.png in ``out_dir`` (through gyrowheel.output.OutputDir)."""
+    with OutputDir(out_dir, parents=parents) as od:
+        return _write_modes(res, od.root, command)
+
+
+def _write_modes(res: dict, out: Path, command) -> Path:
     key = res["key"]
     fields = ["engine", key] + [f for f in CSV_FIELDS if f != "engine"]
     buf = io.StringIO()

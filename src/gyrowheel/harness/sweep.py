@@ -33,6 +33,7 @@ from .. import metrics as mx
 from ..kane.engine import REFERENCE_SETTINGS
 from ..provenance import provenance
 from ..scenarios import Scenario, ScenarioError, from_dict
+from ..output import OutputDir, safe_stem
 from ..trajectory import _jsonable, write_atomic
 from . import conditioning as cond
 from .cluster import run_tasks
@@ -236,7 +237,7 @@ def point_task(task: dict) -> list[dict]:
 
 
 def write_sweep_json(out_dir: Path, doc: dict, name: str = "sweep") -> Path:
-    p = Path(out_dir) / f"{name}.json"
+    p = Path(out_dir) / f"{safe_stem(name)}.json"
     write_atomic(p, json.dumps(_jsonable(doc), indent=1, sort_keys=True, default=str) + "\n")
     return p
 
@@ -244,37 +245,38 @@ def write_sweep_json(out_dir: Path, doc: dict, name: str = "sweep") -> Path:
 def run_sweep(sc: Scenario, axes, engine_names, out_dir, *, settings: dict | None = None,
               duration: float | None = None, sample: float = 1e-3, probe_rad: float = cond.DEFAULT_PROBE_RAD,
               scheduler: str | None = None, workers: int | None = None, batch: int | None = None,
-              quiet: bool = False, command=None, name: str = "sweep", extra: dict | None = None) -> dict:
+              quiet: bool = False, command=None, name: str = "sweep", extra: dict | None = None,
+              parents: bool = True) -> dict:
     """Build the tasks (validating everything), run what is not yet in OUT/NAME.csv, write
-    OUT/NAME.json (``extra`` joins it); returns {rows, columns, tasks, wall_s}."""
+    OUT/NAME.json (``extra`` joins it); returns {rows, columns, tasks, wall_s}. Through
+    gyrowheel.output.OutputDir: a second sweep into the same folder refuses while this one runs."""
+    name = safe_stem(name)
     tasks, cols = sweep_tasks(sc, axes, engine_names, settings=settings, duration=duration, sample=sample,
                               probe_rad=probe_rad)
-    out = Path(out_dir)
-    created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
-    base = sc if duration is None else sc.with_duration(duration)
-    doc = {"kind": "gyrowheel-sweep", "scenario": base.to_dict(),
-           "grid": [{"key": k, "values": v} for k, v in axes], "columns": cols, "engines": list(engine_names),
-           "settings": settings or {}, "sample": sample, "probe_rad": probe_rad, "n_tasks": len(tasks),
-           "reference": {"engine": "kane", "settings": REFERENCE_SETTINGS}, "command": command or [],
-           "scheduler": scheduler or f"local cluster ({workers if workers is not None else 'one per core'} workers)",
-           "provenance": provenance(_packages(engine_names) + ("dask", "distributed")), "status": "running",
-           "csv": f"{name}.csv",
-           **(extra or {})}
-    write_sweep_json(out, doc, name)
-    t0 = time.perf_counter()
-    try:
-        rows = run_tasks(point_task, tasks, out_csv=out / f"{name}.csv", key=TASK_KEY, scheduler=scheduler,
-                         workers=workers, quiet=quiet, batch=batch, label="sweep")
-    except BaseException:
-        if not (out / f"{name}.csv").exists():  # nothing ran (no cluster, say): leave nothing behind
-            (out / f"{name}.json").unlink(missing_ok=True)
-            if created and not any(out.iterdir()):
-                out.rmdir()
-        raise
-    wall = time.perf_counter() - t0
-    doc.update(status="complete", wall_s=wall, n_rows=len(rows))
-    write_sweep_json(out, doc, name)
+    with OutputDir(out_dir, parents=parents) as od:
+        out = od.root
+        base = sc if duration is None else sc.with_duration(duration)
+        doc = {"kind": "gyrowheel-sweep", "scenario": base.to_dict(),
+               "grid": [{"key": k, "values": v} for k, v in axes], "columns": cols, "engines": list(engine_names),
+               "settings": settings or {}, "sample": sample, "probe_rad": probe_rad, "n_tasks": len(tasks),
+               "reference": {"engine": "kane", "settings": REFERENCE_SETTINGS}, "command": command or [],
+               "scheduler": scheduler or f"local cluster ({workers if workers is not None else 'one per core'} workers)",
+               "provenance": provenance(_packages(engine_names) + ("dask", "distributed")), "status": "running",
+               "csv": f"{name}.csv",
+               **(extra or {})}
+        had_rows = (out / f"{name}.csv").exists()
+        write_sweep_json(out, doc, name)
+        t0 = time.perf_counter()
+        try:
+            rows = run_tasks(point_task, tasks, out_csv=out / f"{name}.csv", key=TASK_KEY, scheduler=scheduler,
+                             workers=workers, quiet=quiet, batch=batch, label="sweep")
+        except BaseException:
+            if not had_rows and not (out / f"{name}.csv").exists():  # nothing ran (no cluster, say)
+                od.abandon()  # leave nothing behind
+            raise
+        wall = time.perf_counter() - t0
+        doc.update(status="complete", wall_s=wall, n_rows=len(rows))
+        write_sweep_json(out, doc, name)
     return {"rows": rows, "columns": cols, "tasks": tasks, "wall_s": wall}
 
 
