@@ -171,3 +171,19 @@ def test_a_build_knob_of_another_model_is_refused(pendulum):
     with pytest.raises(SettingsError, match=r"engine 'mujoco': unknown setting 'chain'"):
         mj.resolve({"chain": "ball"}, "pendulum")
     assert mj.resolve({"chain": "hinge"}, "gyrover")["chain"] == "hinge"
+
+
+def test_stub_model_modes_through_its_hook(pendulum, tmp_path):
+    """``modes`` reads the model's hook: the pendulum's pair +-i sqrt(g / l) and its boundary
+    where g changes sign (a linear zero: exact on this grid)."""
+    from gyrowheel.harness import modes
+
+    sc = scenarios.load("pendulum_swing")
+    res = modes.run_modes(sc, "down", "params.g", [-2.0, 1.0, 4.0, 9.81])
+    swing = [r for r in res["reference_rows"] if r["mode"] == "swing+" and r["params.g"] == 9.81][0]
+    assert swing["im"] == pytest.approx(math.sqrt(9.81 / 0.5), rel=1e-14) and swing["re"] == 0.0
+    assert [b["value"] for b in res["boundaries"]] == pytest.approx([0.0], abs=1e-15)
+    out = modes.write_modes(res, tmp_path / "m")
+    assert (out / "modes.png").is_file() and (out / "modes.json").is_file()
+    with pytest.raises(ValueError, match=r"operating points of model 'pendulum' are down"):
+        modes.run_modes(sc, "upright", "params.g", [1.0])

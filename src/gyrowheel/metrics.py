@@ -363,8 +363,9 @@ def all_metrics(traj: Trajectory, ref: Trajectory, run_walls: list[float] | None
     lean, heading = spec.role("lean"), spec.role("heading")
     keep = ref.t <= sim + 1e-12
     if lean:
-        m["nutation_hz"] = nutation_frequency(traj.t, traj[lean])
-        m["nutation_hz_ref"] = nutation_frequency(ref.t[keep], ref[lean][keep])
+        fmin = spec.lean_frequency_min_hz
+        m["nutation_hz"] = nutation_frequency(traj.t, traj[lean], fmin)
+        m["nutation_hz_ref"] = nutation_frequency(ref.t[keep], ref[lean][keep], fmin)
     if heading:
         m["turn_rate"] = turn_rate(traj.t, traj[heading])
         m["turn_rate_ref"] = turn_rate(ref.t[keep], ref[heading][keep])

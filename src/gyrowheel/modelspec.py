@@ -102,6 +102,10 @@ class ModelSpec:
     input_power: Callable[..., dict] | None = None
     # scenario -> the frequency (Hz) of the motion linearised about the initial state's steady motion
     linearised_frequency: Callable[[Any], float] | None = None
+    # the modes hook (``gyrowheel modes``): a module with ABOUT (the operating points), PLOT,
+    # reference_at(scenario, about) -> (x0, A, B, modes) and boundaries(scenario, about, key, values, at)
+    modes: str = ""
+    lean_frequency_min_hz: float = 1.0  # the lean oscillation's frequency is sought above this (metrics)
     conventions: str = ""  # the doc of the model's frames, coordinates and assumptions
     derivation: str = ""  # the derivation's doc, a resource of ``package`` (the report's appendix)
     default_scenario: str = ""

@@ -158,7 +158,8 @@ def to_doc(cmp: Comparison) -> dict:
         "scenario": cmp.scenario.to_dict(),
         "reference": {"engine": "kane", "settings": cmp.reference.meta["settings"],
                       "trajectory": "trajectories/reference.csv",
-                      "nutation_hz": _role_metric(cmp.reference, "lean", mx.nutation_frequency),
+                      "nutation_hz": _role_metric(cmp.reference, "lean", lambda t, y: mx.nutation_frequency(
+                          t, y, ref_spec(cmp.reference).lean_frequency_min_hz)),
                       "nutation_hz_linearised": cmp.linear_nutation_hz,
                       "turn_rate": _role_metric(cmp.reference, "heading", mx.turn_rate),
                       "stop": cmp.reference.meta["stop"]},

@@ -254,10 +254,10 @@ def _contact_path(a, series, cols=("q4", "q5"), labels=("q4 (along a_x) [m]", "q
     for i, (trr, st, _) in enumerate(series):
         s = dict(st)
         mk = s.pop("marker", None)
-        m = (np.abs(trr["q4"] - cx) < half) & (np.abs(trr["q5"] - cy) < half)
+        m = (np.abs(trr[X] - cx) < half) & (np.abs(trr[Y] - cy) < half)
         kw = dict(marker=mk, markevery=(i % 5, 6), ms=4, markerfacecolor="none") if mk else {}
-        ins.plot(trr["q4"][m], trr["q5"][m], **s, **kw)
-        ins.plot(trr["q4"][-1:], trr["q5"][-1:], "s", color=st.get("color", "red"), ms=7, markerfacecolor="none", mew=2)
+        ins.plot(trr[X][m], trr[Y][m], **s, **kw)
+        ins.plot(trr[X][-1:], trr[Y][-1:], "s", color=st.get("color", "red"), ms=7, markerfacecolor="none", mew=2)
     ins.set_xlim(cx - half, cx + half)
     ins.set_ylim(cy - half, cy + half)
     ins.set_aspect("equal", adjustable="box")

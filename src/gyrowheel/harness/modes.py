@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..models.gyrover.linear import linearise, operating_point, pair_square, reduced, spectrum
+from ..models.gyrover.linear import pair_square, reduced
 from ..output import OutputDir, savefig, write_file
 from ..provenance import provenance
 from ..scenarios import Scenario, from_dict
@@ -83,21 +83,20 @@ def scenario_at(sc: Scenario, key: str, value: float) -> Scenario:
     return from_dict(d, source=sc.source or "sweep")
 
 
-def _op(sc: Scenario, about: str):
-    ini = sc.initial
-    x0 = operating_point(sc.params, about, ini.q2, ini.q7, ini.u3, ini.Omega)
-    return x0, ini.q7, ini.Omega
+def _hook(sc: Scenario):
+    """The scenario's model's modes module (ModelSpec.modes); ValueError when it has none."""
+    import importlib
+
+    name = sc.spec.modes
+    if not name:
+        raise ValueError(f"model {sc.model!r} declares no modes (ModelSpec.modes)")
+    return importlib.import_module(name)
 
 
 def reference_at(sc: Scenario, about: str):
-    """(x0, A, B, modes) of the reference about the operating point (x0 None where no steady
-    turn exists)."""
-    try:
-        x0, q7, Om = _op(sc, about)
-    except ValueError:
-        return None, None, None, []
-    A, B = linearise(sc.params, x0, q7, Om)
-    return x0, A, B, spectrum(A)
+    """(x0, A, B, modes) of the reference about the operating point (x0 None where none exists),
+    from the model's modes hook."""
+    return _hook(sc).reference_at(sc, about)
 
 
 def reference_rows(sc: Scenario, about: str, key: str, values) -> list[dict]:
@@ -114,31 +113,11 @@ def reference_rows(sc: Scenario, about: str, key: str, values) -> list[dict]:
     return rows
 
 
-def _pair_square_at(sc: Scenario, about: str, key: str, v: float) -> float:
-    x0, A, _, _ = reference_at(scenario_at(sc, key, v), about)
-    return pair_square(A) if A is not None else math.nan
-
-
 def reference_boundaries(sc: Scenario, about: str, key: str, values, xtol: float = 1e-12) -> list[dict]:
-    """Where lambda^2 of the pair changes sign between neighbouring swept values, refined by
-    Brent's method (|dx| <= xtol (1 + |x|)): the value, and which side is unstable."""
-    from scipy.optimize import brentq
-
-    vals = np.asarray(values, dtype=float)
-    s = np.array([_pair_square_at(sc, about, key, v) for v in vals])
-    out = []
-    for i in range(len(vals) - 1):
-        a, b = s[i], s[i + 1]
-        if not (np.isfinite(a) and np.isfinite(b)) or a == 0.0 or np.sign(a) == np.sign(b):
-            if a == 0.0 and np.isfinite(a):
-                out.append({"value": float(vals[i]), "unstable_side": "at", "residual": 0.0})
-            continue
-        f = lambda x: _pair_square_at(sc, about, key, x)  # noqa: E731
-        x = brentq(f, vals[i], vals[i + 1], xtol=xtol * (1 + abs(vals[i])), rtol=4 * np.finfo(float).eps,
-                   maxiter=200)
-        out.append({"value": float(x), "unstable_side": "above" if b > 0 else "below",
-                    "residual_per_s2": float(f(x))})
-    return out
+    """The model's stability boundaries along the swept key (its modes hook: for the robot where
+    lambda^2 of the pair changes sign, by Brent's method to ``xtol``; for the bicycle the weave,
+    capsize and bifurcation speeds)."""
+    return _hook(sc).boundaries(sc, about, key, values, lambda v: scenario_at(sc, key, v))
 
 
 # ---------------------------------------------------------------- engine runs
@@ -355,8 +334,12 @@ def run_modes(sc: Scenario, about: str, key: str, values, engines_: list[str] | 
               out_csv=None, quiet: bool = True, engine_values=None, scheduler=None, workers=None) -> dict:
     """Everything ``gyrowheel modes`` writes, as a dict (rows, boundaries, summaries). The
     engines run at ``engine_values`` (default: the same values as the reference)."""
-    if about not in ABOUT:
-        raise ValueError(f"--about: expected upright or steady, got {about!r}")
+    about_ok = getattr(_hook(sc), "ABOUT", ABOUT)
+    if about not in about_ok:
+        raise ValueError(f"--about: the operating points of model {sc.model!r} are {', '.join(about_ok)}; got {about!r}")
+    if engines_ and sc.model != "gyrover":
+        raise ValueError(f"--engines: measuring the engines' modes is built for the one-wheel robot only so far; "
+                         f"model {sc.model!r} gets the reference's eigenvalues and boundaries (leave out --engines)")
     values = [float(v) for v in values]
     if engine_values is not None and engines_:
         values = sorted(set(values) | {float(v) for v in engine_values})
@@ -420,8 +403,7 @@ def _write_modes(res: dict, out: Path, command) -> Path:
         "about": res["about"],
         "sweep": {"key": key, "values": res["values"]},
         "boundaries": {"reference": res["boundaries"],
-                       "method": "zero of lambda^2 of the pair (trace formula on the exact Jacobian), "
-                                 "Brent's method, xtol 1e-12 (1 + |x|)"},
+                       "method": (_hook_doc(res) or "the model's modes hook")},
         "engines": res["engines"],
         "amplitude_deg": res["amplitude_deg"],
         "perturbation": "lean amplitude along the real part of the pair's eigenvector; a second run at half of it",
@@ -433,6 +415,70 @@ def _write_modes(res: dict, out: Path, command) -> Path:
     write_file(out / "modes.json", json.dumps(_json_safe(doc), indent=1))
     modes_plot(res, out / "modes.png")
     return out
+
+
+def _hook_doc(res: dict) -> str:
+    """The first paragraph of the model's modes module's docstring: how its boundaries are found."""
+    import importlib
+
+    from .. import models
+
+    name = (res.get("scenario") or {}).get("model") or models.DEFAULT
+    try:
+        doc = importlib.import_module(models.get(name).modes).__doc__ or ""
+    except (ValueError, ImportError):
+        return ""
+    return " ".join(doc.strip().split("\n\n")[1].split()) if "\n\n" in doc.strip() else " ".join(doc.split())
+
+
+def _plot_style(res: dict) -> str:
+    import importlib
+
+    from .. import models
+
+    name = (res.get("scenario") or {}).get("model") or models.DEFAULT
+    try:
+        return getattr(importlib.import_module(models.get(name).modes), "PLOT", "pair")
+    except (ValueError, ImportError):
+        return "pair"
+
+
+def _modes_plot_branches(res: dict, path, plt) -> Path:
+    """Every named mode as its own branch: real part solid, imaginary part dashed (|Im|, for the
+    oscillatory ones), the boundaries as labelled vertical lines: Meijaard et al. (2007), fig. 3."""
+    key = res["key"]
+    vals = np.array(res["values"])
+    names = list(dict.fromkeys(r["mode"] for r in res["reference_rows"] if r["mode"]))
+    fig, ax = plt.subplots(figsize=(8.0, 5.2))
+    for i, nm in enumerate(names):
+        re = np.full(len(vals), np.nan)
+        im = np.full(len(vals), np.nan)
+        for r in res["reference_rows"]:
+            if r["mode"] == nm:
+                j = int(np.argmin(np.abs(vals - r[key])))
+                re[j], im[j] = r["re"], abs(r["im"]) if r["kind"] == "oscillatory" else np.nan
+        color = f"C{i}"
+        ax.plot(vals, re, "-", color=color, lw=1.6, label=f"{nm}: real part")
+        if np.isfinite(im).any() and not nm.endswith("-"):
+            ax.plot(vals, im, "--", color=color, lw=1.2, label=f"{nm.rstrip('+')}: imaginary part")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ymin, ymax = ax.get_ylim()
+    for b in res["boundaries"]:
+        ax.axvline(b["value"], color="0.3", lw=0.8, ls=":")
+        ax.text(b["value"], ymax, f" {b.get('name', 'boundary')} {b['value']:.4g}", rotation=90, va="top",
+                ha="right", fontsize=7, color="0.2")
+    unit = "m/s" if key == "initial.v" else ""
+    ax.set_xlabel(f"{key} [{unit}]" if unit else key)
+    ax.set_ylabel("eigenvalue [1/s]")
+    ax.set_title(f"eigenvalues about the {res['about']} motion: {res['scenario'].get('name', '')}")
+    ax.legend(fontsize=7, ncol=2, loc="lower left")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    try:
+        savefig(fig, path, dpi=130)
+    finally:
+        plt.close(fig)
+    return Path(path)
 
 
 def modes_plot(res: dict, path) -> Path:
@@ -449,6 +495,8 @@ def modes_plot(res: dict, path) -> Path:
 
     key = res["key"]
     vals = np.array(res["values"])
+    if _plot_style(res) == "modes":
+        return _modes_plot_branches(res, path, plt)
     ref = [r for r in res["reference_rows"] if r["mode"] in ("nutation+", "nutation-", "fall", "recovery")]
     fig, ax = plt.subplots(figsize=(7.5, 5.0))
     # the pair as two branches: the larger real part / the positive imaginary part

@@ -15,6 +15,7 @@ __all__ = ["MODELS", "DEFAULT", "get", "names"]
 # name -> the module that exposes MODEL (one line per model)
 MODELS = {
     "gyrover": "gyrowheel.models.gyrover.spec",
+    "whipple": "gyrowheel.models.whipple.spec",
 }
 # the model of a scenario that names none (every scenario written before the model axis)
 DEFAULT = "gyrover"

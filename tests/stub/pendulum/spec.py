@@ -54,5 +54,6 @@ MODEL = ModelSpec(
     schema=schema,
     package="pendulum",
     reference="pendulum.reference:build",
+    modes="pendulum.modes",
     default_scenario="pendulum_swing",
 )

@@ -83,6 +83,7 @@ MODEL = ModelSpec(
     schema=schema,
     package="gyrowheel.models.gyrover",
     reference="gyrowheel.models.gyrover.reference:build",
+    modes="gyrowheel.models.gyrover.modes",
     conventions="docs/conventions.md",
     derivation="derivation.md",
     default_scenario="paper_robot",
