@@ -24,11 +24,12 @@ from .. import metrics as mx
 from ..progress import Progress
 from ..provenance import provenance
 from ..output import OutputDir, check_target
+from .compare import check_reference
 from ..trajectory import write_atomic
 from ..kane.engine import REFERENCE_SETTINGS
 
 __all__ = ["declared_sweeps", "run_bench", "load_rows", "wide", "summary", "FIELDS", "BENCH_METRICS",
-           "horizons", "split_by_horizon"]
+           "horizons", "split_by_horizon", "complete_keys"]
 
 FIELDS = ["run_key", "engine", "engine_version", "variant", "knob", "knob_value", "settings", "scenario",
           "duration", "metric", "value", "note", "created_utc", "model"]
@@ -83,18 +84,59 @@ def _upgrade(table: Path) -> None:
     write_atomic(table, buf.getvalue())
 
 
-def load_rows(path) -> list[dict]:
+# the fields every stored row needs (a file from before the model column lacks only "model")
+_REQUIRED = [f for f in FIELDS if f != "model"]
+
+
+def load_rows(path, warn=None) -> list[dict]:
+    """The rows of a bench.csv that are whole: a torn line (cut by a kill or a full disk), a row
+    with NUL bytes or with a non-numeric knob value, duration or value is dropped, and ``warn``
+    (default: stderr) gets one line naming the file and the lines dropped; never half-trusted."""
     path = Path(path)
     if not path.is_file():
         return []
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    out, bad = [], []
+    with open(path, newline="", errors="replace") as fh:
+        text = fh.read()
+    if "\0" in text:
+        lines = text.split("\n")
+        bad += [i + 1 for i, ln in enumerate(lines) if "\0" in ln]
+        text = "\n".join(ln for ln in lines if "\0" not in ln)
+    reader = csv.DictReader(io.StringIO(text))
+    if reader.fieldnames is None or not set(_REQUIRED) <= set(reader.fieldnames):
+        raise ValueError(f"{path}: not a bench table (its header must name {', '.join(_REQUIRED)})")
+    for r in reader:
+        # every field of the file's header present (a torn line lacks its last ones), no extra field
+        ok = all(r.get(k) is not None for k in reader.fieldnames) and None not in r
+        if ok:
+            try:
+                float(r["knob_value"]), float(r["duration"]), float(r["value"])
+            except (TypeError, ValueError):
+                ok = False
+        if ok:
+            out.append(r)
+        else:
+            bad.append(reader.line_num)
+    if bad:
+        msg = (f"{path}: {len(bad)} damaged row(s) dropped (line(s) {', '.join(map(str, bad[:5]))}"
+               f"{', ...' if len(bad) > 5 else ''}); their configurations run again")
+        (warn or (lambda m: print(f"gyrowheel: warning: {m}", file=sys.stderr)))(msg)
+    return out
+
+
+def complete_keys(rows: list[dict]) -> set:
+    """The configurations whose rows are all there: each ends with its ``stop_t`` row, or is one
+    ``status`` row (a failed configuration); a configuration cut short is not done."""
+    return {r["run_key"] for r in rows if r.get("metric") in ("stop_t", "status")}
 
 
 def wide(rows: list[dict]) -> list[dict]:
     """One record per configuration with its metrics as floats (for plots and summaries)."""
     recs = {}
+    done = complete_keys(rows)  # a configuration cut short is not a result
     for r in rows:
+        if r["run_key"] not in done:
+            continue
         rec = recs.setdefault(r["run_key"], {
             "engine": r["engine"], "engine_version": r["engine_version"], "variant": r["variant"],
             "knob": r["knob"], "knob_value": float(r["knob_value"]), "settings": r["settings"],
@@ -183,7 +225,7 @@ def _run_bench(out: Path, scenario_names, engine_names, *, duration, repeats, sa
     scs = [scenarios.load(n).with_duration(duration) for n in scenario_names]
     _upgrade(table)
     old_rows = load_rows(table)
-    have = {r["run_key"] for r in old_rows}
+    have = complete_keys(old_rows)
     other = sorted({float(r["duration"]) for r in old_rows} - {float(duration)})
     if other and not quiet:
         print(f"bench: {table} also holds runs over {', '.join(f'{d:g}' for d in other)} s; this run's "
@@ -229,6 +271,7 @@ def _run_bench(out: Path, scenario_names, engine_names, *, duration, repeats, sa
             for i, (sc, e, variant, knob, v, st, key) in enumerate(todo):
                 if sc.name not in refs:
                     refs[sc.name] = eng.simulate("kane", sc, REFERENCE_SETTINGS, sample=sample)
+                    check_reference(refs[sc.name])  # a budget-truncated reference would make every error 0
                 if not quiet and not prog.tty:
                     print(f"bench [{i + 1}/{len(todo)}] {sc.name} {e} {variant} {knob}={v:g}", file=sys.stderr, flush=True)
                 rows = _measure(refs[sc.name], sc, e, versions[e], variant, knob, v, st, key, duration, repeats, sample)

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..models.gyrover.control import Circle, Line, travel_angle
 from ..output import mkdirs, safe_stem, savefig
+from .drawing import plain
 from ..trajectory import Trajectory
 
 __all__ = ["metrics", "versus", "path_of", "plot_closed_loop", "table_rows", "markdown", "compare_metrics",
@@ -135,7 +136,7 @@ def plot_closed_loop(trajs: dict, out_dir, name: str) -> list[Path]:
         a.grid(True, alpha=0.3)
     ax[0].legend(fontsize=8)
     ax[-1].set_xlabel("t [s]")
-    fig.suptitle(f"{name}: closed loop")
+    fig.suptitle(f"{plain(name)}: closed loop")
     fig.tight_layout()
     p = out_dir / f"{safe_stem(name)}_closed_loop.png"
     savefig(fig, p, dpi=110)
@@ -159,7 +160,7 @@ def plot_closed_loop(trajs: dict, out_dir, name: str) -> list[Path]:
     a.set_ylabel("q5 [m]")
     a.grid(True, alpha=0.3)
     a.legend(fontsize=8)
-    a.set_title(f"{name}: contact path")
+    a.set_title(f"{plain(name)}: contact path")
     fig.tight_layout()
     p = out_dir / f"{safe_stem(name)}_floor.png"
     savefig(fig, p, dpi=110)

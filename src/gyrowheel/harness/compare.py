@@ -95,6 +95,7 @@ def run_compare(scenario, engine_names=None, *, duration: float | None = None,
         scenario = scenario.with_duration(duration)
     _log(f"reference: kane at rtol = atol = 1e-12, {scenario.name}, {scenario.duration:g} s", quiet)
     ref = eng.simulate("kane", scenario, REFERENCE_SETTINGS, sample=sample)
+    check_reference(ref)
     results = []
     for i, name in enumerate(engine_names):
         st = dict(settings.get(name, {}))
@@ -127,6 +128,15 @@ def run_compare(scenario, engine_names=None, *, duration: float | None = None,
         m.update(closed_loop.compare_metrics(traj, ref))  # {} unless the scenario has a controller
         results.append(EngineResult(name, "ok", traj.stop.message, traj.meta["settings"], versions, m, traj))
     return Comparison(scenario, ref, results, mx.linearised_nutation(scenario))
+
+
+def check_reference(ref) -> None:
+    """ValueError (one line) when the reference stopped early for a budget: every engine would be
+    judged against a shorter run than the one asked for (a fall or a domain stop is physics, and
+    the engines must stop there too)."""
+    if ref.stop.reason == "budget":
+        raise ValueError(f"the reference stopped early ({ref.stop.message}); no comparison is made against a "
+                         "truncated reference: raise --max-wall or --max-steps")
 
 
 def _fmt(key: str, fmt: str, v) -> str:

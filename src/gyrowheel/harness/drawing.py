@@ -28,7 +28,7 @@ from ..output import savefig  # noqa: E402
 from ..trajectory import Trajectory  # noqa: E402
 
 __all__ = ["draw_series", "zoom_inset", "engine_style", "REFERENCE_STYLE", "DPI", "title", "panel", "save",
-           "contact_path", "invariant_panel"]
+           "contact_path", "invariant_panel", "plain"]
 
 DPI = 120
 # the reference: a wide, light grey line under every engine's (drawn first)
@@ -55,9 +55,15 @@ def engine_style(name: str, with_marker: bool = True) -> dict:
     return st
 
 
+def plain(text) -> str:
+    """Text from data (a scenario or engine name) for a matplotlib label: a ``$`` is shown, never
+    read as mathtext (an odd one would fail the drawing)."""
+    return str(text).replace("$", r"\$")
+
+
 def _title(traj: Trajectory, what: str) -> str:
-    sc = traj.meta.get("scenario", {}).get("name", "?")
-    eng = traj.meta.get("engine", "?")
+    sc = plain(traj.meta.get("scenario", {}).get("name", "?"))
+    eng = plain(traj.meta.get("engine", "?"))
     stop = traj.stop
     s = f"{what}\n{sc}, engine {eng}"
     if stop.reason != "end":

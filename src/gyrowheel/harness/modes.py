@@ -33,6 +33,7 @@ from ..models.gyrover.linear import pair_square, reduced
 from ..output import OutputDir, savefig, write_file
 from ..provenance import provenance
 from ..scenarios import Scenario, from_dict
+from .drawing import plain
 from .spectra import fit_pair
 
 __all__ = ["parse_sweep", "scenario_at", "reference_at", "reference_rows", "reference_boundaries",
@@ -470,7 +471,7 @@ def _modes_plot_branches(res: dict, path, plt) -> Path:
     unit = "m/s" if key == "initial.v" else ""
     ax.set_xlabel(f"{key} [{unit}]" if unit else key)
     ax.set_ylabel("eigenvalue [1/s]")
-    ax.set_title(f"eigenvalues about the {res['about']} motion: {res['scenario'].get('name', '')}")
+    ax.set_title(f"eigenvalues about the {res['about']} motion: {plain(res['scenario'].get('name', ''))}")
     ax.legend(fontsize=7, ncol=2, loc="lower left")
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -531,7 +532,7 @@ def modes_plot(res: dict, path) -> Path:
                 alpha=0.8, label=f"{e}: imaginary part")
     ax.set_xlabel(key)
     ax.set_ylabel("eigenvalue (rad/s)")
-    ax.set_title(f"modes about the {res['about']} motion: {res['scenario'].get('name', '')}")
+    ax.set_title(f"modes about the {res['about']} motion: {plain(res['scenario'].get('name', ''))}")
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     try:

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from .. import metrics as mx  # noqa: E402
 from ..output import mkdirs  # noqa: E402
-from .drawing import (REFERENCE_STYLE, _contact_path, _headroom, _period_guess, _save,  # noqa: E402
+from .drawing import (REFERENCE_STYLE, plain, _contact_path, _headroom, _period_guess, _save,  # noqa: E402
                             draw_series, engine_style, zoom_inset)
 
 __all__ = ["overlay_plots", "work_precision_plots", "fit_order", "plot_order"]
@@ -71,6 +71,7 @@ def overlay_plots(ref, trajs: dict, out_dir, scenario: str) -> list[Path]:
     (engine minus reference) on log axes, and the invariant's |drift| on a log axis."""
     out = Path(out_dir)
     mkdirs(out)
+    scenario = plain(scenario)
     paths = []
     items = plot_order(ref, trajs)
     lean, heading, path = _roles(ref)
@@ -120,7 +121,7 @@ def overlay_plots(ref, trajs: dict, out_dir, scenario: str) -> list[Path]:
     return paths
 
 
-def _drift_plot(ref, items, out: Path, scenario: str) -> Path:
+def _drift_plot(ref, items, out: Path, scenario: str) -> Path:  # scenario: already plain()
     """|I(t) - I(0)| / |I(0)| on a log axis, and, when inputs or friction do work W on the run,
     the work-corrected |I(t) - I(0) - W(t)| / |I(0)| below it (metrics.work_corrected_invariant)."""
     runs = [("reference", ref, dict(REFERENCE_STYLE), REF_LABEL)] + [(n, tr, _engine_style(n), n) for n, tr in items]

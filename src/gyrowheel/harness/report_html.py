@@ -147,7 +147,7 @@ def _compare_plots(payload) -> str:
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
-    ref, trajs, sc = payload["ref"], payload["trajs"], payload["scenario"]
+    ref, trajs, sc = payload["ref"], payload["trajs"], _h.escape(str(payload["scenario"]))  # plotly titles take HTML
     runs = [("reference", ref)] + list(trajs.items())
 
     def line(name, width=1.4):
