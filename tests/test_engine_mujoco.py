@@ -134,7 +134,7 @@ def test_mass_properties(mj, mujoco_mod, chain):
     from gyrowheel.engines.mujoco.gyrover import build as mjcf
 
     p = PAPER
-    ci = mj.settings["carrier_inertia"].default
+    ci = mj.schema("gyrover")["carrier_inertia"].default
     for params, rotor_inertia in ((p, (p.I_G, p.I_G, 2 * p.I_G)), (p.replace(Rg=0.0), (0.0, 0.0, 0.0))):
         m = _model(mj, params, chain=chain)
         d = mujoco_mod.MjData(m)
@@ -196,7 +196,7 @@ def test_mass_matrix_and_bias_forces_against_the_parameters(mj, mujoco_mod, para
     """Hinge chain: M(q) and the Lagrangian's bias terms in its joint coordinates."""
     m = _model(mj, params, chain="hinge")
     d = mujoco_mod.MjData(m)
-    ci = mj.settings["carrier_inertia"].default
+    ci = mj.schema("gyrover")["carrier_inertia"].default
     rng = np.random.default_rng(7)
     qpos = np.array([0.3, -0.2, 0.15, 0.7, 0.35, 1.1, 0.4, 2.0])[: m.nq]
     qvel = rng.normal(size=m.nv)
@@ -270,7 +270,7 @@ def test_ball_chain_mass_matrix_and_bias_forces_against_the_parameters(mj, mujoc
 
     m = _model(mj, params)
     d = mujoco_mod.MjData(m)
-    ci = mj.settings["carrier_inertia"].default
+    ci = mj.schema("gyrover")["carrier_inertia"].default
     rng = np.random.default_rng(7)
     lay = mapping.layout(params.I_G > 0)
     qpos, _ = mapping.to_engine(np.array([0.7, 0.35, 1.1, 0.0, 0.0, 0.4]), np.zeros(3), 0.0, 0.0, params.Rw,
@@ -308,7 +308,7 @@ def test_rim_touches_where_the_analytic_model_does(mj, mujoco_mod):
 
     m = _model(mj)
     d = mujoco_mod.MjData(m)
-    w = mj.settings["rim_halfwidth"].default
+    w = mj.schema("gyrover")["rim_halfwidth"].default
     lay = mapping.layout(True)
     for q2 in np.radians([5.0, 20.0, -25.0, 40.0]):
         for q3 in (0.0, 1.3, 4.0):

@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["ModelSpec", "Input", "Event", "ROLES", "ScenarioError"]
+__all__ = ["ModelSpec", "Input", "Event", "ROLES", "ScenarioError", "schema_error", "schema_number", "schema_table"]
 
 # the roles the harness reads by name (metrics err_<role>_max, figures, events); a model maps
 # each role it has to one of its columns (``path``: the two ground-plane coordinates of the
@@ -32,6 +32,28 @@ class ScenarioError(ValueError):
     (raised by gyrowheel.scenarios and by each model's scenario schema)."""
 
     __module__ = "gyrowheel.scenarios"  # where users import it from
+
+
+def schema_error(where: str, msg: str) -> ScenarioError:
+    """``ScenarioError("<where>: <msg>")``: the one form of a scenario schema's messages."""
+    return ScenarioError(f"{where}: {msg}")
+
+
+def schema_number(v, where: str) -> float:
+    """A finite number from a scenario file, else ScenarioError naming ``where``."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise schema_error(where, f"expected a number, got {v!r}")
+    if not math.isfinite(v):
+        raise schema_error(where, f"must be finite, got {v!r}")
+    return float(v)
+
+
+def schema_table(data: dict, key: str, ctx: str) -> dict:
+    """The table ``key`` of a scenario file (empty when absent), else ScenarioError."""
+    v = data.get(key, {})
+    if not isinstance(v, dict):
+        raise schema_error(f"{ctx}: {key}", f"expected a table, got {v!r}")
+    return v
 
 
 @dataclass(frozen=True)

@@ -240,7 +240,9 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
                          ", ".join(f"[fig{q.stem.split('_fig', 1)[1]}]({_rel(q, out)})" for q in pf)])
         blocks.append(("table", ["file", "engine", "scenario", "stop", "figures"], rows))
 
-    docs = [(m, models.get(m)) for m in models.names() if models.get(m).derivation]
+    # the derivation of each model the results are about (the default model's when none says)
+    present = {(d.get("scenario") or {}).get("model") or models.DEFAULT for d, _ in loaded} or {models.DEFAULT}
+    docs = [(m, models.get(m)) for m in models.names() if m in present and models.get(m).derivation]
     for m, spec in docs:
         text = resources.files(spec.package).joinpath(spec.derivation).read_text()
         appendix += [("h", 2, "Appendix B: the derivation" + (f" ({m})" if len(docs) > 1 else "")),

@@ -17,15 +17,16 @@ The generic keys are read here; the model's own tables by the model's schema
 
 from __future__ import annotations
 
-import math
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from .. import models
 from ..modelspec import ScenarioError
+from ..modelspec import schema_error as _err
+from ..modelspec import schema_number as _number
 
 __all__ = ["Scenario", "ScenarioError", "load", "load_file", "from_dict", "builtin_names", "builtin",
            "builtin_models"]
@@ -86,18 +87,6 @@ class Scenario:
             "duration": self.duration,
             **self.spec.schema.to_dict(self),
         }
-
-
-def _err(where: str, msg: str) -> ScenarioError:
-    return ScenarioError(f"{where}: {msg}")
-
-
-def _number(v, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _err(where, f"expected a number, got {v!r}")
-    if not math.isfinite(v):
-        raise _err(where, f"must be finite, got {v!r}")
-    return float(v)
 
 
 def _check_duration(d, ctx: str, key: str) -> float:

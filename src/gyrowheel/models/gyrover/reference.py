@@ -7,8 +7,6 @@ ends and its dense output, on which the run loop locates the event (to 1e-13 s).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ...segment import Segment

@@ -18,6 +18,9 @@ import math
 from dataclasses import dataclass, field
 
 from ...modelspec import ScenarioError
+from ...modelspec import schema_error as _err
+from ...modelspec import schema_number as _number
+from ...modelspec import schema_table as _table
 from ...signals import Signal, SignalError
 from .friction import Friction, FrictionError
 from .params import Params, ParamsError
@@ -87,25 +90,6 @@ class Inputs:
 @dataclass(frozen=True)
 class Events:
     fall_angle_deg: float = DEFAULT_FALL_DEG
-
-
-def _err(where: str, msg: str) -> ScenarioError:
-    return ScenarioError(f"{where}: {msg}")
-
-
-def _number(v, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _err(where, f"expected a number, got {v!r}")
-    if not math.isfinite(v):
-        raise _err(where, f"must be finite, got {v!r}")
-    return float(v)
-
-
-def _table(data: dict, key: str, ctx: str) -> dict:
-    v = data.get(key, {})
-    if not isinstance(v, dict):
-        raise _err(f"{ctx}: {key}", f"expected a table, got {v!r}")
-    return v
 
 
 def parse(data: dict, ctx: str) -> dict:

@@ -18,7 +18,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ...modelspec import ScenarioError
+from ...modelspec import schema_error as _err
+from ...modelspec import schema_number as _number
+from ...modelspec import schema_table as _table
 from .params import FIELDS, TABLE, Params, ParamsError  # noqa: F401 (Params: the spec reads it here)
 
 __all__ = ["Initial", "Inputs", "Events", "TABLES", "FEATURES", "FEATURE_HELP", "parse", "defaults", "to_dict",
@@ -85,25 +87,6 @@ class Inputs:
 @dataclass(frozen=True)
 class Events:
     fall_angle_deg: float = DEFAULT_FALL_DEG
-
-
-def _err(where: str, msg: str) -> ScenarioError:
-    return ScenarioError(f"{where}: {msg}")
-
-
-def _number(v, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _err(where, f"expected a number, got {v!r}")
-    if not math.isfinite(v):
-        raise _err(where, f"must be finite, got {v!r}")
-    return float(v)
-
-
-def _table(data: dict, key: str, ctx: str) -> dict:
-    v = data.get(key, {})
-    if not isinstance(v, dict):
-        raise _err(f"{ctx}: {key}", f"expected a table, got {v!r}")
-    return v
 
 
 def parse(data: dict, ctx: str) -> dict:
