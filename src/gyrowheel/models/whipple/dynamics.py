@@ -279,3 +279,24 @@ def upright_state(p, v: float, roll_rate: float = 0.0, steer_rate: float = 0.0) 
     x[9] = -v / p[OFFSET["rR"]]
     x[10] = steer_rate
     return x
+
+
+@numba.njit(cache=True)
+def columns_rows(X, p, E, R):
+    """For many state rows X (n x 11): the energy T + V into E (n) and the dependent rates
+    (yaw, pitch, front wheel) into R (n x 3); NaN for a non-finite row. One compiled loop
+    (the per-row Python calls cost ~15 us a row)."""
+    out = np.empty(7)
+    for i in range(X.shape[0]):
+        ok = True
+        for j in range(X.shape[1]):
+            if not np.isfinite(X[i, j]):
+                ok = False
+        if not ok:
+            E[i] = np.nan
+            R[i, 0] = R[i, 1] = R[i, 2] = np.nan
+            continue
+        x = X[i].copy()
+        E[i] = energy(x, p)[2]
+        state_speeds(x, p, out)
+        R[i, 0], R[i, 1], R[i, 2] = out[1], out[3], out[6]

@@ -47,22 +47,16 @@ def _rates(x: np.ndarray, sc) -> np.ndarray:
 
 
 def _invariants(sc, t, q, u, spin=None) -> dict:
-    from .dynamics import energy, state_speeds
+    """The energy T + V (J) and the dependent rates yaw_rate, pitch_rate, front_wheel_rate
+    (rad/s) of every row, and Meijaard's forward speed v = -rR * rear_wheel_rate (m/s)."""
+    from .dynamics import columns_rows
 
-    p = _p(sc)
-    n = len(t)
-    E = np.full(n, np.nan)
-    yaw_rate, pitch_rate, front_rate = (np.full(n, np.nan) for _ in range(3))
-    out = np.empty(7)
-    for i in range(n):
-        x = np.ascontiguousarray(np.concatenate([q[i], u[i]]))
-        if not np.all(np.isfinite(x)):
-            continue
-        E[i] = energy(x, p)[2]
-        state_speeds(x, p, out)
-        yaw_rate[i], pitch_rate[i], front_rate[i] = out[1], out[3], out[6]
-    return {"energy": E, "yaw_rate": yaw_rate, "pitch_rate": pitch_rate, "front_wheel_rate": front_rate,
-            "v": -float(sc.params.rR) * np.asarray(u[:, 1], dtype=float)}
+    X = np.ascontiguousarray(np.hstack([np.asarray(q, dtype=float), np.asarray(u, dtype=float)]))
+    E = np.empty(X.shape[0])
+    R = np.empty((X.shape[0], 3))
+    columns_rows(X, _p(sc), E, R)
+    return {"energy": E, "yaw_rate": R[:, 0], "pitch_rate": R[:, 1], "front_wheel_rate": R[:, 2],
+            "v": -float(sc.params.rR) * X[:, 9]}
 
 
 def _input_power(traj, sc) -> dict:
