@@ -32,7 +32,7 @@ import numpy as np
 from ..models.gyrover import kinematics as kin
 from ..models.gyrover.params import PAPER, Params
 
-__all__ = ["Pose", "poses", "frame_times", "animate", "pick_renderer", "gl_available", "FORMATS",
+__all__ = ["Pose", "Drawing", "poses", "frame_times", "animate", "pick_renderer", "gl_available", "FORMATS",
            "AnimationError", "COLOURS", "floor_xml", "add_robot_geoms", "params_of"]
 
 FORMATS = (".gif", ".mp4")
@@ -66,6 +66,22 @@ class Pose:
     Rg: float
 
 
+@dataclass
+class Drawing:
+    """One frame of one trajectory of a model drawn as polylines (m, z up): ``centre`` the view
+    follows, ``contact`` on the ground, ``lines`` [(points (n, 3), width)], the ``path`` so far,
+    ``Rw`` the size scale (the default half width of the view is 3 of it). A model's figure
+    module (harness/figures/<model>.py) makes them with ``drawings(traj, times)``."""
+
+    t: float
+    centre: np.ndarray
+    contact: np.ndarray
+    lines: list
+    path: np.ndarray
+    Rw: float
+    azim: float | None = None  # the camera's azimuth (deg) that shows it from the side; None: the default
+
+
 def params_of(traj) -> Params:
     """The trajectory's robot (its scenario's params in the CSV header), else the paper's."""
     d = (traj.meta.get("scenario") or {}).get("params")
@@ -88,7 +104,17 @@ def _circle(c, e1, e2, r) -> np.ndarray:
 
 
 def poses(traj, times) -> list:
-    """A :class:`Pose` per time; after the trajectory's last row (a fall) it stays there."""
+    """A :class:`Pose` per time (the robot), or the model's own :class:`Drawing` per time (its
+    figure module's ``drawings``); after the trajectory's last row (a fall) it stays there."""
+    from .. import models
+    from .figures import figures_module
+
+    model = traj.meta.get("model") or models.DEFAULT
+    if model != "gyrover":
+        mod = figures_module(model)
+        if mod is None or not hasattr(mod, "drawings"):
+            raise AnimationError(f"model {model!r} has no animation (harness/figures/{model}.py: drawings)")
+        return mod.drawings(traj, times)
     p = params_of(traj)
     t = np.asarray(traj.t, float)
     tt = np.clip(np.asarray(times, float), t[0], t[-1])
@@ -233,6 +259,10 @@ def _render_matplotlib(panels, labels, colours, size, follow, half, times):
                 p = ps[i]
                 if len(p.path):
                     ax.plot(p.path[:, 0], p.path[:, 1], p.path[:, 2], color=col, lw=1.0, alpha=0.7)
+                if isinstance(p, Drawing):
+                    for pts, lw in p.lines:
+                        ax.plot(*np.asarray(pts).T, color=col, lw=lw)
+                    continue
                 ax.plot(*p.rim.T, color=col, lw=2.0)
                 for s in p.spokes:
                     ax.plot(*s.T, color=col, lw=1.0)
@@ -247,7 +277,8 @@ def _render_matplotlib(panels, labels, colours, size, follow, half, times):
             ax.set_xlabel("x [m]", fontsize=7)
             ax.set_ylabel("y [m]", fontsize=7)
             ax.tick_params(labelsize=6)
-            ax.view_init(elev=25, azim=-60)
+            az = getattr(panel[0][i], "azim", None)
+            ax.view_init(elev=25, azim=-60 if az is None else az)
             ax.set_title(f"{' / '.join(labs)}  t = {t:.2f} s", fontsize=8)
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
@@ -293,6 +324,16 @@ def add_robot_geoms(mujoco, scn, p: Pose, colour, path_stride: int = 5) -> None:
     """The geometry of one pose as MuJoCo scene geoms (the offscreen renderer and the viewer)."""
     G = mujoco.mjtGeom
     rgba = (*colour, 1.0)
+    if isinstance(p, Drawing):  # a model drawn as polylines: capsules along every segment
+        for pts, lw in p.lines:
+            pts = np.asarray(pts)
+            for a, b in zip(pts[:-1], pts[1:]):
+                _add_segment(mujoco, scn, a, b, 0.002 * lw, rgba)
+        path = p.path[::path_stride]
+        z = np.array([0.0, 0.0, 0.002])
+        for a, b in zip(path[:-1], path[1:]):
+            _add_segment(mujoco, scn, a + z, b + z, 0.004, rgba)
+        return
     # the wheel: a thin cylinder about c3, spokes along c1 and c2
     _add_geom(mujoco, scn, G.mjGEOM_CYLINDER, (p.Rw, 0.004, 0), p.centre, p.R_AC, (*colour, 0.55))
     for s in p.spokes:

@@ -139,3 +139,40 @@ def test_modes_give_the_benchmark_speeds(tmp_path, capsys):
     rows = [r for r in (out / "modes.csv").read_text().splitlines()[1:] if r.startswith("reference,5.0,")]
     assert any(",weave+," in r for r in rows) and any(",castor," in r for r in rows)
     assert (out / "modes.png").stat().st_size > 10_000
+
+
+def test_geometry_puts_the_front_wheel_on_the_ground():
+    """models/whipple/geometry.py, written apart from the derivation: along a large-amplitude run
+    the front contact it computes lies on the ground (the model's holonomic constraint) to
+    rounding (measured 9e-16 m), each wheel centre a radius from its contact, and the steer
+    axis meets the ground the trail c ahead of the front contact when upright."""
+    from gyrowheel.models.whipple.geometry import bodies
+
+    sc = scenarios.load("whipple_large")
+    tr = engines.simulate("kane", sc, TIGHT, duration=3.0)
+    X = np.hstack([tr.q, tr.u])
+    p = sc.params
+    worst = 0.0
+    for i in range(0, len(tr), 25):
+        b = bodies(X[i], p)
+        worst = max(worst, abs(b["P_F"][2]))
+        assert np.linalg.norm(b["C_R"] - b["P_R"]) == pytest.approx(p.rR, rel=1e-14)
+        assert np.linalg.norm(b["C_F"] - b["P_F"]) == pytest.approx(p.rF, rel=1e-14)
+    assert worst < 1e-13 and np.ptp(tr["roll"]) > 0.15 and np.ptp(tr["steer"]) > 0.05  # it did move a lot (0.19, 0.095 rad)
+    up = bodies(np.zeros(11), p)
+    np.testing.assert_allclose(up["P_F"], [p.w, 0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(up["S_ground"], [p.w + p.c, 0.0, 0.0], atol=1e-15)
+
+
+def test_animation_draws_the_bicycle(tmp_path):
+    from PIL import Image
+
+    from gyrowheel.harness import animation
+
+    tr = engines.simulate("kane", scenarios.load("whipple_benchmark"), duration=1.0)
+    out, which, n = animation.animate([tr], tmp_path / "bike.gif", renderer="matplotlib", fps=4, duration=1.0)
+    assert which == "matplotlib" and n == 5
+    im = Image.open(out)
+    assert im.n_frames == 5
+    frame = np.asarray(im.convert("L"))
+    assert (frame < 80).mean() > 0.002  # the wheels, frames and fork are drawn (dark ink)

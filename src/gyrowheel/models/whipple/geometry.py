@@ -1,0 +1,83 @@
+"""Where the bicycle's bodies are, from a state row: the one place the bicycle's coordinates
+become points and orientations (the animation draws them; engines map initial states with them).
+
+Meijaard's axes (x forward, y right, z down; right-handed rotations). The rear frame B is the
+ground frame turned by yaw about z, roll about the yawed x, pitch about the rolled y:
+R_B = Rz(yaw) Rx(roll) Ry(pitch). In the reference configuration (all angles 0) the rear wheel
+centre is at (0, 0, -rR) from the rear contact, the front wheel centre at (w, 0, -rF), and the
+steer axis, tilted back by lam from the vertical, meets the ground at (w + c, 0, 0) (the trail
+c ahead of the front contact); the front frame H is B turned by steer about that axis (pointing
+down). The wheels turn about their axles (B's and H's y) by rear_wheel and front_wheel.
+A test checks that the front contact computed here lies on the ground along a run (the model's
+holonomic constraint) and that both wheel centres sit a radius above their contacts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["rot_x", "rot_y", "rot_z", "about", "bodies", "N_RIM"]
+
+N_RIM = 48
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def about(d: np.ndarray, a: float) -> np.ndarray:
+    """The rotation by ``a`` about the unit vector ``d`` (Rodrigues)."""
+    d = np.asarray(d, float) / np.linalg.norm(d)
+    K = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
+    return np.eye(3) + math.sin(a) * K + (1.0 - math.cos(a)) * (K @ K)
+
+
+def bodies(row, params) -> dict:
+    """Points (m) and orientations in the ground frame of one state row (x, y, yaw, roll, pitch,
+    steer, rear_wheel, front_wheel, ...): rear and front contacts ``P_R``, ``P_F``, wheel centres
+    ``C_R``, ``C_F``, the steer axis from the head ``S_top`` to its ground point ``S_ground``,
+    the frames ``R_B``, ``R_H`` and the wheels' own ``R_wR``, ``R_wF`` (their spin included)."""
+    x, y, yaw, roll, pitch, steer, thR, thF = (float(v) for v in row[:8])
+    p = params
+    R_B = rot_z(yaw) @ rot_x(roll) @ rot_y(pitch)
+    P_R = np.array([x, y, 0.0])
+    # the rear wheel centre: a radius from the contact, in the wheel plane, perpendicular to the
+    # ground line of that plane (a knife edge): along the rolled frame's -z, whatever the pitch
+    C_R = P_R + (rot_z(yaw) @ rot_x(roll)) @ np.array([0.0, 0.0, -p.rR])
+    # reference-configuration geometry relative to the rear wheel centre, in B
+    d = np.array([math.sin(p.lam), 0.0, math.cos(p.lam)])  # the steer axis, pointing down
+    S0 = np.array([p.w + p.c, 0.0, p.rR])  # its ground point (reference configuration)
+    F0 = np.array([p.w, 0.0, p.rR - p.rF])  # the front wheel centre
+    # the head: the point of the axis nearest the rear wheel centre's height above it
+    S_top0 = S0 - d * (p.rR + 0.25 * p.w) / max(d[2], 1e-9)
+    R_steer = about(d, steer)
+    C_F = C_R + R_B @ (S0 + R_steer @ (F0 - S0))
+    R_H = R_B @ R_steer
+    # the front contact: the front wheel's lowest point (its plane's steepest descent from C_F)
+    axle = R_H[:, 1]
+    down = np.array([0.0, 0.0, 1.0])
+    g = down - (down @ axle) * axle
+    n = np.linalg.norm(g)
+    P_F = C_F + p.rF * (g / n if n > 1e-12 else down)
+    return {"P_R": P_R, "P_F": P_F, "C_R": C_R, "C_F": C_F, "R_B": R_B, "R_H": R_H,
+            "S_top": C_R + R_B @ S_top0, "S_ground": C_R + R_B @ S0,
+            "R_wR": R_B @ rot_y(thR), "R_wF": R_H @ rot_y(thF)}
+
+
+def rim(centre, R_wheel, r: float) -> np.ndarray:
+    """(N_RIM, 3): the wheel's rim, the circle of radius r about its centre in its x-z plane."""
+    s = np.linspace(0.0, 2.0 * math.pi, N_RIM)
+    return centre + r * (np.cos(s)[:, None] * R_wheel[:, 0] + np.sin(s)[:, None] * R_wheel[:, 2])
