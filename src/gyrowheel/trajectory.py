@@ -154,27 +154,95 @@ class Trajectory:
 
     @classmethod
     def read_csv(cls, path) -> "Trajectory":
+        """A trajectory CSV written by :meth:`write_csv`, validated: ValueError naming the file,
+        the line and what is wrong (not a gyrowheel trajectory, metadata that is not a JSON
+        object, a stop or state entry of the wrong shape, a row of the wrong length, a value that
+        is not a number, a non-finite or absurd time or state, times that do not increase)."""
         path = Path(path)
-        with open(path) as fh:
-            first = fh.readline()
-            if not first.startswith(MAGIC):
-                raise ValueError(f"{path}: not a gyrowheel trajectory (first line must start with {MAGIC.strip()!r})")
-            meta = json.loads(first[len(MAGIC):])
-            names = fh.readline().strip().split(",")
-            data = np.loadtxt(fh, delimiter=",", ndmin=2)
-        st = meta.get("state") if isinstance(meta, dict) else None
-        coords, speeds = ((tuple(st["coordinates"]), tuple(st["speeds"]))
-                          if isinstance(st, dict) and "coordinates" in st and "speeds" in st else LEGACY_STATE)
+        try:
+            with open(path, encoding="utf-8") as fh:
+                first = fh.readline()
+                if not first.startswith(MAGIC):
+                    raise ValueError(f"{path}: not a gyrowheel trajectory (line 1 must start with {MAGIC.strip()!r})")
+                try:
+                    meta = json.loads(first[len(MAGIC):])
+                except ValueError as e:
+                    raise ValueError(f"{path}: line 1: the metadata is not valid JSON ({e})") from None
+                names = fh.readline().strip().split(",")
+                rest = fh.read()
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not a text file") from None
+        except OSError as e:
+            raise ValueError(f"{path}: cannot be read ({e.strerror or e})") from None
+        if not isinstance(meta, dict):
+            raise ValueError(f"{path}: line 1: the metadata must be a JSON object, got {type(meta).__name__}")
+        _check_meta(meta, path)
+        st = meta.get("state")
+        coords, speeds = ((tuple(st["coordinates"]), tuple(st["speeds"])) if st is not None else LEGACY_STATE)
         head = ("t",) + coords + speeds
         k = len(head)
         if tuple(names[:k]) != head:
-            raise ValueError(f"{path}: the columns must start with {','.join(head)}")
-        if data.shape[0] == 0:
-            data = np.zeros((0, len(names)))
+            raise ValueError(f"{path}: line 2: the columns must start with {','.join(head)}")
+        if len(set(names)) != len(names) or any(not n for n in names):
+            raise ValueError(f"{path}: line 2: column names must be distinct and non-empty")
+        rows = []
+        for i, line in enumerate(rest.splitlines(), start=3):
+            if not line.strip():
+                continue
+            cells = line.split(",")
+            if len(cells) != len(names):
+                raise ValueError(f"{path}: line {i}: {len(cells)} values for {len(names)} columns")
+            try:
+                rows.append([float(c) for c in cells])
+            except ValueError:
+                bad = next(c for c in cells if not _is_float(c))
+                raise ValueError(f"{path}: line {i}: {bad.strip()[:40]!r} is not a number") from None
+        data = np.array(rows, dtype=float).reshape(-1, len(names))
+        state = data[:, :k]
+        fin = np.isfinite(state) & (np.abs(state) <= MAX_ABS)
+        if not fin.all():
+            r, c = np.argwhere(~fin)[0]
+            raise ValueError(f"{path}: line {r + 3}: column {names[c]} is {float(state[r, c]):g}, not a finite value of at "
+                             f"most {MAX_ABS:g} in size")
+        if len(data) > 1 and not np.all(np.diff(data[:, 0]) > 0):
+            r = int(np.argmax(~(np.diff(data[:, 0]) > 0))) + 1
+            raise ValueError(f"{path}: line {r + 3}: the time does not increase")
         nq = len(coords)
         extra = {n: data[:, i] for i, n in enumerate(names) if i >= k}
         return cls(t=data[:, 0], q=data[:, 1:1 + nq], u=data[:, 1 + nq:k], extra=extra, meta=meta,
                    coordinates=coords, speeds=speeds)
+
+
+# the largest |time| or |state value| a stored trajectory may hold (beyond it plots overflow; no
+# engine result comes near it)
+MAX_ABS = 1e12
+
+
+def _is_float(c: str) -> bool:
+    try:
+        float(c)
+        return True
+    except ValueError:
+        return False
+
+
+def _check_meta(meta: dict, path) -> None:
+    """The metadata entries the tool reads back, checked for shape (ValueError naming them)."""
+    stop = meta.get("stop")
+    if stop is not None and not (isinstance(stop, dict) and isinstance(stop.get("reason"), str)
+                                 and isinstance(stop.get("t"), (int, float)) and not isinstance(stop.get("t"), bool)):
+        raise ValueError(f"{path}: line 1: meta 'stop' must be an object with a text 'reason' and a number 't'")
+    st = meta.get("state")
+    if st is not None and not (isinstance(st, dict) and all(
+            isinstance(st.get(k), list) and st[k] and all(isinstance(n, str) and n for n in st[k])
+            for k in ("coordinates", "speeds"))):
+        raise ValueError(f"{path}: line 1: meta 'state' must name its 'coordinates' and 'speeds' (lists of names)")
+    for key in ("scenario", "settings", "timing"):
+        if key in meta and not isinstance(meta[key], dict):
+            raise ValueError(f"{path}: line 1: meta {key!r} must be an object, got {type(meta[key]).__name__}")
+    for key in ("engine", "model"):
+        if key in meta and not isinstance(meta[key], str):
+            raise ValueError(f"{path}: line 1: meta {key!r} must be a text, got {type(meta[key]).__name__}")
 
 
 def _jsonable(x):

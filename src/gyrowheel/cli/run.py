@@ -95,6 +95,8 @@ def cmd_plot(args) -> int:
         raise CLIError(f"trajectory file {str(p)!r}: not found")
     try:
         traj = Trajectory.read_csv(p)
+        if len(traj) < 2:
+            raise CLIError(f"{p}: {len(traj)} row(s); the figures need two or more")
     except (ValueError, OSError) as e:
         raise CLIError(str(e)) from None
     for path in model_figures(traj, args.out):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .common import CLIError, add_engine_options, count, engine_list, engine_settings, positive
+from .common import add_budget_options, CLIError, load_scenario, add_engine_options, count, engine_list, engine_settings, positive
 
 __all__ = ["add_commands"]
 
@@ -31,11 +31,10 @@ def _workers(s):
 
 
 def cmd_sweep(args) -> int:
-    from .. import scenarios
     from ..harness.cluster import TaskError
     from ..harness.sweep import parse_grid, run_sweep
 
-    sc = scenarios.load(args.scenario)
+    sc = load_scenario(args)  # the base scenario against the validated ranges, as simulate does
     names = engine_list(args.engines, ["kane"])
     sets = engine_settings(args, names)
     axes = [parse_grid(g) for g in args.grid]
@@ -44,6 +43,8 @@ def cmd_sweep(args) -> int:
         raise CLIError("--workers: the workers of --scheduler are that cluster's; give one or the other")
     try:
         res = run_sweep(sc, axes, names, args.out, settings=sets, duration=args.duration, sample=args.sample,
+                        force=args.force, max_wall_s=args.max_wall, parents=args.parents,
+                        warn=lambda m: print(f"gyrowheel: warning: {m}", file=sys.stderr),
                         probe_rad=args.probe, scheduler=scheduler, workers=args.workers,
                         batch=args.batch, quiet=args.quiet, command=["gyrowheel"] + sys.argv[1:])
     except KeyboardInterrupt:
@@ -92,5 +93,6 @@ def add_commands(sub) -> None:
     p.add_argument("--batch", type=count("--batch"), help="tasks per Dask task (default: automatic)")
     p.add_argument("--out", required=True, help="output directory (sweep.csv is appended to)")
     p.add_argument("--no-plots", action="store_true", help="do not draw the heatmaps")
+    add_budget_options(p)  # --max-wall (each run), --force (outside the validated ranges), --parents
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=cmd_sweep)

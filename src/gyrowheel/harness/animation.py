@@ -119,6 +119,7 @@ def poses(traj, times) -> list:
     t = np.asarray(traj.t, float)
     tt = np.clip(np.asarray(times, float), t[0], t[-1])
     q = {k: np.interp(tt, t, traj[k]) for k in ("q1", "q2", "q3", "q4", "q5", "q7")}
+    P_all = np.column_stack([traj["q4"], traj["q5"], np.zeros(len(t))])
     out = []
     for i, ti in enumerate(tt):
         q1, q2, q3, q4, q5, q7 = (float(q[k][i]) for k in ("q1", "q2", "q3", "q4", "q5", "q7"))
@@ -133,9 +134,25 @@ def poses(traj, times) -> list:
         ax_len = max(p.Rg, 0.3 * p.Rw)
         axis = np.array([c - ax_len * RF[:, 2], c + ax_len * RF[:, 2]])
         k = int(np.searchsorted(t, ti, side="right"))
-        path = np.column_stack([traj["q4"][:k], traj["q5"][:k], np.zeros(k)])
+        path = path_so_far(P_all, k)
         out.append(Pose(float(ti), c, P, _circle(c, c1, c2, p.Rw), spokes, gyro, axis, path, RC, RF, p.Rw, p.Rg))
     return out
+
+
+MAX_PATH_POINTS = 2000  # a drawn path needs no more; each frame's path is a view, never a copy
+
+
+def path_so_far(P_all: np.ndarray, k: int) -> np.ndarray:
+    """The first k points of the path (n, 3), thinned to at most about MAX_PATH_POINTS, as a view
+    of ``P_all`` (so that a long trajectory's frames do not each hold a copy: issue 17, item 12),
+    with the k-th point always last."""
+    if k <= 0:
+        return P_all[:0]
+    stride = max(1, len(P_all) // MAX_PATH_POINTS)
+    pts = P_all[:k:stride]
+    if stride > 1 and (k - 1) % stride:
+        pts = np.vstack([pts, P_all[k - 1:k]])
+    return pts
 
 
 def _label(traj) -> str:

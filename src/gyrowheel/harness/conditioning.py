@@ -82,10 +82,11 @@ def perturbed(sc: Scenario, probe_rad: float) -> Scenario:
     return from_dict(d, source=sc.source or "conditioning")
 
 
-def probe(sc: Scenario, ref, probe_rad: float = DEFAULT_PROBE_RAD, sample: float = 1e-3) -> dict:
+def probe(sc: Scenario, ref, probe_rad: float = DEFAULT_PROBE_RAD, sample: float = 1e-3,
+          max_wall_s: float | None = None) -> dict:
     """The difference series of the probe run against ``ref``: {t, <lean>, <heading>, path, probe_rad}."""
     lean, heading, path = _roles(sc)
-    tp = eng.simulate("kane", perturbed(sc, probe_rad), REFERENCE_SETTINGS, sample=sample)
+    tp = eng.simulate("kane", perturbed(sc, probe_rad), REFERENCE_SETTINGS, sample=sample, max_wall_s=max_wall_s)
     es = mx.error_series(tp, ref)
     out = {"t": es["t"], "probe_rad": float(probe_rad), "lean": lean, "heading": heading}
     for c in (lean, heading):

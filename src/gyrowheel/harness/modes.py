@@ -42,6 +42,7 @@ __all__ = ["parse_sweep", "scenario_at", "reference_at", "reference_rows", "refe
 
 ABOUT = ("upright", "steady")
 DEFAULT_AMPLITUDE_DEG = 0.2  # lean amplitude of the perturbation; the second run uses half
+MAX_SWEEP_VALUES = 10_001  # swept values at most (each is an exact linearisation; 101 draw Meijaard's fig. 3)
 CSV_FIELDS = ("engine", "amplitude_deg", "mode", "kind", "re", "im", "duration", "weight", "status")
 
 
@@ -60,9 +61,13 @@ def parse_sweep(text: str) -> tuple[str, np.ndarray]:
             n_i = int(n)
             if n_i < 1:
                 raise ValueError
+            if n_i > MAX_SWEEP_VALUES:  # refused before anything is allocated
+                raise OverflowError
             values = np.linspace(float(a), float(b), n_i)
         else:
             values = np.array([float(v) for v in spec.split(",") if v.strip()])
+    except OverflowError:
+        raise ValueError(f"--sweep {key}: at most {MAX_SWEEP_VALUES} values, got {spec.split(':')[-1]}") from None
     except ValueError:
         raise ValueError(f"--sweep {key}: expected START:STOP:NUM (NUM >= 1) or a comma list of numbers, got {spec!r}") from None
     if len(values) == 0 or not np.all(np.isfinite(values)):

@@ -43,7 +43,7 @@ __all__ = ["parse_grid", "set_key", "scenario_at", "sweep_tasks", "point_task", 
 
 # the fields that identify a sweep task (a rerun skips the ones already in sweep.csv)
 TASK_KEY = ("model", "scenario", "duration", "sample", "probe_rad", "point", "engine", "settings")
-MAX_POINTS = 1_000_000  # a grid larger than this is refused before anything runs
+MAX_POINTS = 100_000  # a grid larger than this is refused before anything runs (a 10,000-point atlas is the use)
 
 
 class GridError(ValueError):
@@ -156,7 +156,8 @@ def _split_axes(axes: list[tuple[str, list]], engine_names) -> tuple[list, dict]
 
 
 def sweep_tasks(sc: Scenario, axes: list[tuple[str, list]], engine_names, *, settings: dict | None = None,
-                duration: float | None = None, sample: float = 1e-3, probe_rad: float = cond.DEFAULT_PROBE_RAD
+                duration: float | None = None, sample: float = 1e-3, probe_rad: float = cond.DEFAULT_PROBE_RAD,
+                force: bool = False, max_wall_s: float | None = None, warn=None
                 ) -> tuple[list[dict], list[str]]:
     """Every (grid point, engine, setting combination) as a task, point-major (so that a batch
     holds the engines of one point and shares its reference runs), and the grid's column names.
@@ -183,6 +184,13 @@ def sweep_tasks(sc: Scenario, axes: list[tuple[str, list]], engine_names, *, set
     for vals in itertools.product(*[v for _, v in scen_axes]):
         point = dict(zip([k for k, _ in scen_axes], vals))
         sp = scenario_at(sc, point)
+        try:  # the validated and hard ranges, as simulate applies them (issue 17, item 12)
+            for line in sp.check_limits(force):
+                if warn is not None:
+                    warn(line)
+        except ValueError as e:
+            at = ", ".join(f"{k}={v!r}" for k, v in point.items())
+            raise GridError(f"{e} (grid point {at})") from None
         doc = sp.to_dict()
         ref_doc = json.dumps(doc, sort_keys=True)
         for e in engine_names:
@@ -190,19 +198,20 @@ def sweep_tasks(sc: Scenario, axes: list[tuple[str, list]], engine_names, *, set
                 tasks.append({"model": sc.model, "scenario": sc.name, "duration": float(sp.duration), "sample": float(sample),
                               "probe_rad": float(probe_rad), "point": json.dumps(point, sort_keys=True),
                               "engine": e, "settings": json.dumps(st, sort_keys=True),
-                              "grid": {**point, **grid_st}, "scenario_doc": ref_doc,
+                              "grid": {**point, **grid_st}, "scenario_doc": ref_doc, "max_wall_s": max_wall_s,
                               "grid_axes": [k for k, _ in scen_axes]})
     return tasks, cols
 
 
 @functools.lru_cache(maxsize=8)
-def _reference(doc: str, sample: float, probe_rad: float):
+def _reference(doc: str, sample: float, probe_rad: float, max_wall_s: float | None = None):
     """(reference, conditioning probe) at one grid point, cached in the worker process so that
     the engines of one point share them; wall time spent."""
     t0 = time.perf_counter()
     sp = from_dict(json.loads(doc), source="sweep")
-    ref = eng.simulate("kane", sp, REFERENCE_SETTINGS, sample=sample)
-    probe = cond.probe(sp, ref, probe_rad, sample=sample)
+    ref = eng.simulate("kane", sp, REFERENCE_SETTINGS, sample=sample, max_wall_s=max_wall_s)
+    # the conditioning probe, under the same budget (none when the reference itself ran out of it)
+    probe = None if ref.stop.reason == "budget" else cond.probe(sp, ref, probe_rad, sample=sample, max_wall_s=max_wall_s)
     return sp, ref, probe, time.perf_counter() - t0
 
 
@@ -211,7 +220,7 @@ def point_task(task: dict) -> list[dict]:
     Top-level and picklable (it runs on Dask workers). An engine that is missing or fails is a
     row with that status, not a crash of the sweep."""
     cached = _reference.cache_info().hits
-    sp, ref, probe, ref_wall = _reference(task["scenario_doc"], task["sample"], task["probe_rad"])
+    sp, ref, probe, ref_wall = _reference(task["scenario_doc"], task["sample"], task["probe_rad"], task.get("max_wall_s"))
     shared = _reference.cache_info().hits > cached
     row = dict(task["grid"])
     row.update(grid_axes=task.get("grid_axes", list(json.loads(task["point"]))), engine=task["engine"], settings=task["settings"],
@@ -219,9 +228,11 @@ def point_task(task: dict) -> list[dict]:
                duration=task["duration"], ref_stop=ref.stop.reason, ref_stop_t=float(ref.stop.t),
                ref_wall_s=0.0 if shared else ref_wall)
     st = json.loads(task["settings"])
+    if ref.stop.reason == "budget":  # never an error against a truncated reference
+        return [dict(row, status="budget", message=f"the reference: {ref.stop.message}"[:300])]
     t0 = time.perf_counter()
     try:
-        tr = eng.simulate(task["engine"], sp, st, sample=task["sample"])
+        tr = eng.simulate(task["engine"], sp, st, sample=task["sample"], max_wall_s=task.get("max_wall_s"))
     except eng.EngineUnavailable as e:
         return [dict(row, status="missing", message=str(e))]
     except (eng.EngineError, eng.SettingsError, ValueError, RuntimeError, FloatingPointError) as e:
@@ -246,13 +257,13 @@ def run_sweep(sc: Scenario, axes, engine_names, out_dir, *, settings: dict | Non
               duration: float | None = None, sample: float = 1e-3, probe_rad: float = cond.DEFAULT_PROBE_RAD,
               scheduler: str | None = None, workers: int | None = None, batch: int | None = None,
               quiet: bool = False, command=None, name: str = "sweep", extra: dict | None = None,
-              parents: bool = True) -> dict:
+              parents: bool = True, force: bool = False, max_wall_s: float | None = None, warn=None) -> dict:
     """Build the tasks (validating everything), run what is not yet in OUT/NAME.csv, write
     OUT/NAME.json (``extra`` joins it); returns {rows, columns, tasks, wall_s}. Through
     gyrowheel.output.OutputDir: a second sweep into the same folder refuses while this one runs."""
     name = safe_stem(name)
     tasks, cols = sweep_tasks(sc, axes, engine_names, settings=settings, duration=duration, sample=sample,
-                              probe_rad=probe_rad)
+                              probe_rad=probe_rad, force=force, max_wall_s=max_wall_s, warn=warn)
     with OutputDir(out_dir, parents=parents) as od:
         out = od.root
         base = sc if duration is None else sc.with_duration(duration)

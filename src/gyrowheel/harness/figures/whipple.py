@@ -32,13 +32,14 @@ def _params(traj) -> Params:
 
 def drawings(traj, times) -> list:
     """One ``animation.Drawing`` per time (after a fall the last row holds)."""
-    from ..animation import Drawing
+    from ..animation import Drawing, path_so_far
 
     p = _params(traj)
     t = np.asarray(traj.t, float)
     tt = np.clip(np.asarray(times, float), t[0], t[-1])
     names = ("x", "y", "yaw", "roll", "pitch", "steer", "rear_wheel", "front_wheel")
     cols = {k: np.interp(tt, t, traj[k]) for k in names}
+    P_all = np.column_stack([traj["x"], traj["y"], np.zeros(len(t))]) * _FLIP
     out = []
     for i, ti in enumerate(tt):
         b = bodies([cols[k][i] for k in names], p)
@@ -52,7 +53,7 @@ def drawings(traj, times) -> list:
         lines.append((np.array([b["C_F"], b["S_ground"]]) * _FLIP, 0.8))  # the steering axis on to the ground
         lines.append((np.array([b["P_F"], b["S_ground"]]) * _FLIP, 0.8))  # the trail
         k = int(np.searchsorted(t, ti, side="right"))
-        path = np.column_stack([traj["x"][:k], traj["y"][:k], np.zeros(k)]) * _FLIP
+        path = path_so_far(P_all, k)
         # the view follows the middle of the wheelbase, 0.45 w of scale (1.35 w either side), seen
         # from behind on the left, whatever the heading
         head = (b["R_B"][:, 0] * _FLIP)
