@@ -20,7 +20,7 @@ from .trajectory import Trajectory
 
 __all__ = ["align", "trajectory_errors", "invariant_drift", "constraint_quality", "cost",
            "nutation_frequency", "turn_rate", "linearised_nutation", "all_metrics", "error_series",
-           "input_power", "work_corrected_invariant", "INVARIANT_NAMES", "invariant_names",
+           "input_power", "work_corrected_invariant", "invariant_names",
            "role_key", "get_metric", "with_aliases"]
 
 # the roles whose errors are named by role (ModelSpec.roles); ``path`` is the ground distance
@@ -45,37 +45,6 @@ def invariant_names(traj: Trajectory | None = None) -> dict:
     for m in models.names():
         out.update(models.get(m).invariant_names)
     return out
-
-
-class _InvariantNames(dict):
-    """INVARIANT_NAMES: every model's invariant labels, read when first used."""
-
-    def _fill(self):
-        if not dict.__len__(self):
-            self.update(invariant_names())
-
-    def __getitem__(self, k):
-        self._fill()
-        return dict.__getitem__(self, k)
-
-    def get(self, k, default=None):
-        self._fill()
-        return dict.get(self, k, default)
-
-    def __contains__(self, k):
-        self._fill()
-        return dict.__contains__(self, k)
-
-    def __iter__(self):
-        self._fill()
-        return dict.__iter__(self)
-
-    def items(self):
-        self._fill()
-        return dict.items(self)
-
-
-INVARIANT_NAMES = _InvariantNames()
 
 
 def role_key(key: str, model: str | None = None) -> str:

@@ -133,7 +133,8 @@ def _drift_plot(ref, items, out: Path, scenario: str) -> Path:  # scenario: alre
             wc[n] = None
     driven = any(w is not None and w["input_work_max_rel"] > 0 for w in wc.values())
     invs = {tr.meta.get("invariant", "jacobi") for _, tr, _, _ in runs}
-    iname = "; ".join(mx.INVARIANT_NAMES.get(i, i) for i in sorted(invs))
+    names = mx.invariant_names(ref)
+    iname = "; ".join(names.get(i, i) for i in sorted(invs))
     fig, ax = plt.subplots(2 if driven else 1, 1, figsize=(11, 8 if driven else 5.5), sharex=True, squeeze=False)
     ax = ax[:, 0]
     floor = 1e-17

@@ -8,7 +8,6 @@ wheel's angular velocity in the lean frame B.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
@@ -52,44 +51,6 @@ def _domain_limit(sc) -> float:
     return DOMAIN_Q2
 
 
-MODEL = ModelSpec(
-    name="gyrover",
-    summary="one-wheel robot with a 1500 rad/s gyroscope (the seed paper's Gyrover-type robot)",
-    coordinates=STATE_NAMES[:6],
-    speeds=STATE_NAMES[6:],
-    roles={"lean": "q2", "heading": "q1", "spin": "q3", "spin_rate": "u3", "path": ("q4", "q5")},
-    inputs=(Input("T1eq", "rate", "rad/s", "tilt rate"),
-            Input("T2", "torque", "N m", "drive torque")),
-    prescribed=("q7",),
-    units={"q1": "rad", "q2": "rad", "q3": "rad", "q4": "m", "q5": "m", "q7": "rad",
-           "u1": "rad/s", "u2": "rad/s", "u3": "rad/s"},
-    params=Params,
-    events=(
-        Event("fall", "q2", lambda sc: math.radians(float(sc.events.fall_angle_deg)),
-              lambda deg, t: f"the robot fell: |q2| reached {deg:g} deg at t = {t:.6g} s"),
-        Event("domain", "q2", _domain_limit,
-              lambda deg, t: f"left the model's domain (cos q2 -> 0) at t = {t:.6g} s"),
-    ),
-    coordinate_rates=_rates,
-    hermite=(0, 1, 2, 3, 4),
-    invariants=_invariants,
-    invariant_names={"jacobi": "Jacobi integral h = T2 - T0 + V (rotor held at Omega)",
-                     "energy": "energy T + V (rotor free)"},
-    initial_row=_initial_row,
-    rate_scale=_rate_scale,
-    features=schema.features,
-    feature_names=schema.FEATURES,
-    feature_help=schema.FEATURE_HELP,
-    schema=schema,
-    package="gyrowheel.models.gyrover",
-    reference="gyrowheel.models.gyrover.reference:build",
-    modes="gyrowheel.models.gyrover.modes",
-    conventions="docs/conventions.md",
-    derivation="derivation.md",
-    default_scenario="paper_robot",
-)
-
-
 def _input_power(traj, sc) -> dict:
     """The power (W) that the inputs and friction feed into the run's invariant, per sample,
     computed from the trajectory alone (docs/metrics.md):
@@ -128,4 +89,43 @@ def _linearised_nutation(sc) -> float:
     return linearised_nutation(sc.params, i.q2, i.q7, i.u3, i.Omega)
 
 
-MODEL = replace(MODEL, input_power=_input_power, linearised_frequency=_linearised_nutation)
+
+MODEL = ModelSpec(
+    name="gyrover",
+    summary="one-wheel robot with a 1500 rad/s gyroscope (the seed paper's Gyrover-type robot)",
+    coordinates=STATE_NAMES[:6],
+    speeds=STATE_NAMES[6:],
+    roles={"lean": "q2", "heading": "q1", "spin": "q3", "spin_rate": "u3", "path": ("q4", "q5")},
+    inputs=(Input("T1eq", "rate", "rad/s", "tilt rate"),
+            Input("T2", "torque", "N m", "drive torque")),
+    prescribed=("q7",),
+    units={"q1": "rad", "q2": "rad", "q3": "rad", "q4": "m", "q5": "m", "q7": "rad",
+           "u1": "rad/s", "u2": "rad/s", "u3": "rad/s"},
+    params=Params,
+    events=(
+        Event("fall", "q2", lambda sc: math.radians(float(sc.events.fall_angle_deg)),
+              lambda deg, t: f"the robot fell: |q2| reached {deg:g} deg at t = {t:.6g} s"),
+        Event("domain", "q2", _domain_limit,
+              lambda deg, t: f"left the model's domain (cos q2 -> 0) at t = {t:.6g} s"),
+    ),
+    coordinate_rates=_rates,
+    hermite=(0, 1, 2, 3, 4),
+    invariants=_invariants,
+    input_power=_input_power,
+    linearised_frequency=_linearised_nutation,
+    invariant_names={"jacobi": "Jacobi integral h = T2 - T0 + V (rotor held at Omega)",
+                     "energy": "energy T + V (rotor free)"},
+    initial_row=_initial_row,
+    rate_scale=_rate_scale,
+    features=schema.features,
+    feature_names=schema.FEATURES,
+    feature_help=schema.FEATURE_HELP,
+    schema=schema,
+    package="gyrowheel.models.gyrover",
+    reference="gyrowheel.models.gyrover.reference:build",
+    modes="gyrowheel.models.gyrover.modes",
+    conventions="docs/conventions.md",
+    derivation="derivation.md",
+    default_scenario="paper_robot",
+)
+

@@ -67,6 +67,12 @@ def _input_power(traj, sc) -> dict:
     return {"t": traj.t, "loads": P, "tilt": np.zeros(len(traj.t)), "total": P}
 
 
+def _initial_row(sc) -> np.ndarray:
+    from .reference import initial_state
+
+    return initial_state(sc)
+
+
 def _weave_frequency(sc) -> float:
     """The weave pair's frequency (Hz) of the linearisation at the scenario's speed; NaN where
     the weave is two real roots."""
@@ -104,7 +110,7 @@ MODEL = ModelSpec(
     input_power=_input_power,
     linearised_frequency=_weave_frequency,
     lean_frequency_min_hz=0.2,  # the weave is 0.7 Hz at 5 m/s (Meijaard Table 2), below the robot's 1 Hz floor
-    initial_row=lambda sc: __import__("gyrowheel.models.whipple.reference", fromlist=["x"]).initial_state(sc),
+    initial_row=_initial_row,
     rate_scale=lambda sc: abs(float(sc.initial.v)) / float(sc.params.rR),
     features=schema.features,
     feature_names=schema.FEATURES,
