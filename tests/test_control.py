@@ -13,7 +13,7 @@ import pytest
 from conftest import require_engine
 
 from gyrowheel import engines, scenarios
-from gyrowheel.models.gyrover import PAPER, STATE_NAMES
+from gyrowheel.models.gyrover import DEFAULTS, STATE_NAMES
 from gyrowheel.models.gyrover.control import SAT_Q7, SAT_T1EQ, SAT_T2, Controller, Limits, Noise, Replay
 from gyrowheel.models.gyrover.linear import linearise, operating_point as lin_op
 from gyrowheel.models.gyrover.lqr import controllability, design, operating_point, plant, steady_lean_for_radius, zoh
@@ -130,7 +130,7 @@ def test_zoh_is_the_exact_sampled_plant():
 def test_upright_tilt_invariant_makes_lean_tilt_and_turn_rate_uncontrollable(u3):
     """Upright rolling: w = (a, b, 0, 1, 0) with a = A[u2,u1], b = -B[u2,T1eq] annihilates
     [A, B] on (q2, q7, u1, u2, u3): u2 + a q2 + b q7 is invariant (docs/control.md)."""
-    A9, B9 = linearise(PAPER, lin_op(PAPER, "upright", 0.0, 0.0, u3, 1500.0), 0.0, 1500.0, tilt_state=True)
+    A9, B9 = linearise(DEFAULTS, lin_op(DEFAULTS, "upright", 0.0, 0.0, u3, 1500.0), 0.0, 1500.0, tilt_state=True)
     idx = [STATE_NAMES.index(n) for n in ("q2", "q7", "u1", "u2", "u3")]
     A, B = A9[np.ix_(idx, idx)], B9[idx]
     a, b = A[3, 2], -B[3, 0]
@@ -141,26 +141,26 @@ def test_upright_tilt_invariant_makes_lean_tilt_and_turn_rate_uncontrollable(u3)
     c = controllability(A, B)
     assert not c["controllable"] and c["rank_deficit"] == 1
     # without q7 (the design states) it is controllable at every wheel rate
-    op = operating_point(PAPER, 1500.0, u3)
+    op = operating_point(DEFAULTS, 1500.0, u3)
     for task in ("balance", "heading"):
-        assert controllability(*plant(PAPER, op, task)[:2])["controllable"], task
+        assert controllability(*plant(DEFAULTS, op, task)[:2])["controllable"], task
 
 
 def test_the_path_is_not_controllable_standing_still():
-    op = operating_point(PAPER, 1500.0, 0.0)
-    c = controllability(*plant(PAPER, op, "path")[:2])
+    op = operating_point(DEFAULTS, 1500.0, 0.0)
+    c = controllability(*plant(DEFAULTS, op, "path")[:2])
     assert not c["controllable"] and c["rank_deficit"] == 1  # de/dt = V psi with V = 0
     with pytest.raises(ValueError, match="not controllable at u3 = 0"):
-        design(PAPER, op, "path", {"e": 1.0}, {"T1eq": 1.0, "T2": 1.0}, 0.005)
+        design(DEFAULTS, op, "path", {"e": 1.0}, {"T1eq": 1.0, "T2": 1.0}, 0.005)
 
 
 def test_steady_lean_for_radius_is_a_steady_turn_of_that_radius():
     for turn in ("left", "right"):
-        op = operating_point(PAPER, 1500.0, 10.0, radius=3.0, turn=turn)
-        V = PAPER.Rw * (op.u3 - op.u2 * math.tan(op.q2))
+        op = operating_point(DEFAULTS, 1500.0, 10.0, radius=3.0, turn=turn)
+        V = DEFAULTS.Rw * (op.u3 - op.u2 * math.tan(op.q2))
         q1dot = op.u2 / math.cos(op.q2)
         assert V / q1dot == pytest.approx(3.0 if turn == "left" else -3.0, rel=1e-10)
-    assert steady_lean_for_radius(PAPER, 3.0, 10.0, 1500.0) == pytest.approx(-math.radians(16.7375), abs=1e-6)
+    assert steady_lean_for_radius(DEFAULTS, 3.0, 10.0, 1500.0) == pytest.approx(-math.radians(16.7375), abs=1e-6)
 
 
 @pytest.mark.parametrize("name", ["ctrl_balance", "ctrl_heading90", "ctrl_circle3m", "ctrl_circle3m_noise_delay"])

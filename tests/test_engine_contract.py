@@ -50,10 +50,10 @@ def test_declaration(spec):
     for label, held, knob, values in spec.sweep:
         assert knob in spec.schema() and set(held) <= set(spec.schema()) and len(values) >= 2
         spec.resolve({**held, knob: values[0]})
-    for path, ref in spec.model_files.items():
+    for path, ref in spec.description_files.items():
         assert (ROOT / path).is_file() and callable(load_ref(ref))
-    if not spec.reference:
-        assert spec.mapping_roundtrip
+    if not spec.reference:  # every model it builds has a mapping round trip and a body read-back
+        assert set(spec.mapping_roundtrip) == set(spec.models) == set(spec.bodies)
 
 
 @engine_param
@@ -117,7 +117,7 @@ def test_fall_stops_at_the_event_with_the_shared_message(spec):
 def test_mapping_round_trip(spec):
     if not spec.mapping_roundtrip:
         pytest.skip("the reference's state is the paper's")
-    f = load_ref(spec.mapping_roundtrip)
+    f = load_ref(spec.mapping_roundtrip["gyrover"])
     for name in ("paper_robot", "paper_disk"):
         err = f(scenarios.load(name))
         assert err <= 1e-12, (name, err)
@@ -149,3 +149,57 @@ def test_a_controller_replaying_the_inputs_reproduces_the_open_loop_run(spec):
     np.testing.assert_allclose(closed.q, open_loop.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(closed.u, open_loop.u, rtol=0, atol=1e-9)
     assert abs(open_loop["q7"][-1] - 0.05 * 0.3) < 1e-3  # the tilt really moved
+
+
+def _scenarios_of(model):
+    """The model's default scenario at its default parameters and at uneven ones (a builder that
+    reads a default instead of the scenario's parameters fails the second)."""
+    import dataclasses
+
+    from gyrowheel import models
+
+    sc = scenarios.load(models.get(model).default_scenario)
+    out = [sc]
+    if model == "gyrover":
+        out.append(dataclasses.replace(sc, params=sc.params.replace(Mw=1.7, Mp=3.1, Mg=2.9, Rw=0.21, Rg=0.07)))
+        out.append(scenarios.load("paper_disk"))
+    return out
+
+
+@engine_param
+def test_the_engines_bodies_are_the_models_body_table(spec):
+    """Masses and central inertias read back from the built engine (EngineSpec.bodies) equal the
+    model's body table (ModelSpec.bodies), body by body: a part carrying several model bodies
+    (welded) holds their sum, a massless helper holds nothing, and an inertia the engine needs
+    where the model has none stays within its declared placeholder. Exact to roundoff: the
+    builders write the table's numbers (repr) and the engines store them."""
+    from gyrowheel import models
+
+    if spec.reference:
+        pytest.skip("the reference integrates the model's own equations")
+    for model in spec.models:
+        read = load_ref(spec.bodies[model])
+        for sc in _scenarios_of(model):
+            table = {b.name: b for b in load_ref(models.get(model).bodies)(sc.params)}
+            stepper = spec.make(sc)
+            try:
+                parts = read(stepper)
+            finally:
+                getattr(stepper, "close", lambda: None)()
+            groups = {}
+            for part in parts:
+                if not part.carries:
+                    assert part.mass == 0.0, (part.name, part.mass)
+                    np.testing.assert_allclose(part.inertia, 0.0, rtol=0, atol=part.placeholder, err_msg=part.name)
+                    continue
+                m, inertia, ph = groups.get(part.carries, (0.0, np.zeros((3, 3)), 0.0))
+                groups[part.carries] = (m + part.mass, inertia + np.asarray(part.inertia), ph + part.placeholder)
+            seen = [b for key in groups for b in key]
+            assert sorted(seen) == sorted(table), (spec.name, model, seen)  # each model body in one group
+            for key, (m, inertia, ph) in groups.items():
+                want_m = sum(table[b].mass for b in key)
+                want_I = sum(np.asarray(table[b].inertia) for b in key)
+                np.testing.assert_allclose(m, want_m, rtol=1e-14, atol=0, err_msg=f"{spec.name} {key} mass")
+                np.testing.assert_allclose(inertia, want_I, rtol=1e-14, atol=ph + 1e-15 * np.abs(want_I).max(),
+                                           err_msg=f"{spec.name} {key} inertia")
+            assert sum(g[0] for g in groups.values()) > 0.0  # something was read back

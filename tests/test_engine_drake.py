@@ -14,7 +14,7 @@ from conftest import require_engine
 from gyrowheel import engines, scenarios
 from gyrowheel.contract import SettingsError
 from gyrowheel.models.gyrover import kinematics as kin
-from gyrowheel.models.gyrover.params import PAPER
+from gyrowheel.models.gyrover.params import DEFAULTS
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def _set(s, q, u, q7dot=0.3, Omega=1500.0, height=None):
     """Put the paper state (q (6,), u (3,)) into the stepper's plant context."""
     from gyrowheel.engines.drake.gyrover import mapping
 
-    c, r = mapping.to_engine(q, u, q7dot, Omega, PAPER.Rw, s.rotor, height=height)
+    c, r = mapping.to_engine(q, u, q7dot, Omega, DEFAULTS.Rw, s.rotor, height=height)
     s.plant.SetPositionsAndVelocities(s.pctx, np.concatenate([c[s.perm_q], r[s.perm_v]]))
 
 
@@ -96,7 +96,7 @@ def test_friction_models_are_refused(dk):
 def test_mass_properties(dk):
     """Masses, inertias and mass centres read back from Drake's plant; the total is M and every
     mass centre is C*; the stages and the gimbal are massless."""
-    for name, p in (("paper_robot", PAPER), ("paper_disk", PAPER.replace(Rg=0.0))):
+    for name, p in (("paper_robot", DEFAULTS), ("paper_disk", DEFAULTS.replace(Rg=0.0))):
         s = _stepper(dk, name)
         pl = s.plant
         _set(s, *STATES[0])
@@ -132,7 +132,7 @@ def test_chain_is_the_papers_geometry(dk):
     states: the joint readings are the paper's angles and the carrier is the lean frame B."""
     s = _stepper(dk, plant="continuous")
     pl = s.plant
-    Rw = PAPER.Rw
+    Rw = DEFAULTS.Rw
     for q, u in STATES:
         q7d, Omega, q8 = 0.3, 1500.0, 0.0
         _set(s, q, u, q7d, Omega)
@@ -156,12 +156,12 @@ def test_mapping_round_trip_against_reference_states(dk, reference):
     ref = reference("paper_robot", 1.0)
     for i in (0, 250, 999):
         q, u = ref.q[i], ref.u[i]
-        c, r = mapping.to_engine(q, u, 0.0, 1500.0, PAPER.Rw, True)
-        qb, ub = mapping.from_engine(c, r, PAPER.Rw, True)
+        c, r = mapping.to_engine(q, u, 0.0, 1500.0, DEFAULTS.Rw, True)
+        qb, ub = mapping.from_engine(c, r, DEFAULTS.Rw, True)
         np.testing.assert_allclose(qb[0], q, atol=1e-12)
         np.testing.assert_allclose(ub[0], u, atol=1e-12)
         # the ideal contact's material point is at rest in the state the mapping makes
-        np.testing.assert_allclose(mapping.contact_diagnostics(c, r, PAPER.Rw)["slip"], 0.0, atol=1e-12)
+        np.testing.assert_allclose(mapping.contact_diagnostics(c, r, DEFAULTS.Rw)["slip"], 0.0, atol=1e-12)
 
 
 def _contact(s):
@@ -184,7 +184,7 @@ def test_the_pairs_contact_properties_are_the_rims(dk):
         s = _stepper(dk, plant="continuous", stiffness=k, dissipation=10.0)
         q = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
         depth = 1e-6
-        _set(s, q, np.zeros(3), 0.0, 0.0, height=float(kin.centre(0, 0.3, 0, 0, PAPER.Rw)[2]) - depth)
+        _set(s, q, np.zeros(3), 0.0, 0.0, height=float(kin.centre(0, 0.3, 0, 0, DEFAULTS.Rw)[2]) - depth)
         info = _contact(s)
         f = info.contact_force()
         # point pair depth: the ellipsoid's lowest point (0.3 um above the knife edge at 0.3 rad)
@@ -199,7 +199,7 @@ def test_rim_touches_where_the_analytic_model_does(dk):
     a cylinder touches at the edge of its face, w off the wheel plane; a sphere below C*."""
     q = np.array([0.4, 0.349, 0.0, 0.1, -0.2, 0.0])
     P = kin.contact_point(0.1, -0.2)
-    Rw = PAPER.Rw
+    Rw = DEFAULTS.Rw
     for rim, lo, hi in (("ellipsoid", 0.0, 3e-6), ("cylinder", 0.5e-3, 1.5e-3), ("sphere", 0.05, 0.07)):
         s = _stepper(dk, plant="continuous", rim=rim)
         _set(s, q, np.zeros(3), 0.0, 0.0, height=float(kin.centre(0.4, 0.349, 0.1, -0.2, Rw)[2]) - 1e-6)
@@ -291,7 +291,7 @@ def test_the_committed_model_is_the_default_model(dk):
     from gyrowheel.engines.drake.gyrover.build import model_options
     from gyrowheel.engines.drake.gyrover.build import robot_sdf
 
-    assert robot_sdf(PAPER, **model_options(dk.resolve({}))) == robot_sdf(PAPER)
+    assert robot_sdf(DEFAULTS, **model_options(dk.resolve({}))) == robot_sdf(DEFAULTS)
     s = _stepper(dk)
     assert sorted(s.b.actuators) == ["axle", "spin", "tilt"]
     assert s.plant.num_positions() == 8 and s.plant.num_velocities() == 8

@@ -16,7 +16,7 @@ import pytest
 from gyrowheel import engines, scenarios
 from gyrowheel.models.gyrover import kinematics as kin
 from gyrowheel.contract import EngineError, SettingsError
-from gyrowheel.models.gyrover.params import PAPER
+from gyrowheel.models.gyrover.params import DEFAULTS
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def mujoco_mod(mj):
 CHAINS = ("ball", "hinge")
 
 
-def _model(mj, params=PAPER, **settings):
+def _model(mj, params=DEFAULTS, **settings):
     from gyrowheel.engines.mujoco.gyrover import build as model
     from gyrowheel.engines.mujoco.engine import model_options
 
@@ -85,7 +85,7 @@ def test_friction_models_are_refused_in_one_line(mj):
 def test_model_compiles_from_strings_for_the_scenarios_params(mj, mujoco_mod, chain):
     from gyrowheel.engines.mujoco.gyrover import build as mjcf
 
-    p = PAPER.replace(Rw=0.2, Mp=3.0)
+    p = DEFAULTS.replace(Rw=0.2, Mp=3.0)
     m = _model(mj, p, chain=chain)
     if chain == "ball":
         # slides, ball (4 qpos, 3 dofs), carrier hinge, tilt, spin; drive, tilt, spin, preload
@@ -96,10 +96,10 @@ def test_model_compiles_from_strings_for_the_scenarios_params(mj, mujoco_mod, ch
         assert m.nq == 8 and m.nu == 4  # drive, tilt, spin, preload
         assert m.body("carrier").mass[0] == 3.0
     assert m.geom("rim").size[0] == 0.2
-    disk = _model(mj, PAPER.replace(Rg=0.0), chain=chain)
+    disk = _model(mj, DEFAULTS.replace(Rg=0.0), chain=chain)
     # no rotor joints, only the drive and the preload
     assert (disk.nq, disk.nu) == ((7, 2) if chain == "ball" else (6, 2))
-    assert _model(mj, PAPER.replace(Rg=0.0), chain=chain, preload=0.0).nu == 1
+    assert _model(mj, DEFAULTS.replace(Rg=0.0), chain=chain, preload=0.0).nu == 1
     # one contact pair, nothing else collides
     assert m.npair == 1 and all(m.geom_contype == 0) and all(m.geom_conaffinity == 0)
 
@@ -120,7 +120,7 @@ def test_committed_files_load_and_match_the_generator(mj, mujoco_mod):
     lay = mapping.layout(True)
     d = mujoco_mod.MjData(m_file)
     mujoco_mod.mj_resetDataKeyframe(m_file, d, 0)
-    q, u = mapping.from_engine(d.qpos, d.qvel, PAPER.Rw, lay)
+    q, u = mapping.from_engine(d.qpos, d.qvel, DEFAULTS.Rw, lay)
     assert q[0, 1] == pytest.approx(math.radians(20.0), abs=1e-15) and u[0, 2] == pytest.approx(15.0, abs=1e-13)
     assert d.qvel[lay.spin_dof] == 1500.0
 
@@ -133,7 +133,7 @@ def test_mass_properties(mj, mujoco_mod, chain):
     from gyrowheel.engines.mujoco.gyrover import mapping
     from gyrowheel.engines.mujoco.gyrover import build as mjcf
 
-    p = PAPER
+    p = DEFAULTS
     ci = mj.schema("gyrover")["carrier_inertia"].default
     for params, rotor_inertia in ((p, (p.I_G, p.I_G, 2 * p.I_G)), (p.replace(Rg=0.0), (0.0, 0.0, 0.0))):
         m = _model(mj, params, chain=chain)
@@ -191,7 +191,7 @@ def _expected_mass_matrix(params, qpos, carrier_inertia, armature):
     return M + np.diag(armature)
 
 
-@pytest.mark.parametrize("params", [PAPER, PAPER.replace(Rg=0.0)], ids=["robot", "disk"])
+@pytest.mark.parametrize("params", [DEFAULTS, DEFAULTS.replace(Rg=0.0)], ids=["robot", "disk"])
 def test_mass_matrix_and_bias_forces_against_the_parameters(mj, mujoco_mod, params):
     """Hinge chain: M(q) and the Lagrangian's bias terms in its joint coordinates."""
     m = _model(mj, params, chain="hinge")
@@ -261,7 +261,7 @@ def _ball_advance(qpos, qvel, h):
     return q
 
 
-@pytest.mark.parametrize("params", [PAPER, PAPER.replace(Rg=0.0)], ids=["robot", "disk"])
+@pytest.mark.parametrize("params", [DEFAULTS, DEFAULTS.replace(Rg=0.0)], ids=["robot", "disk"])
 def test_ball_chain_mass_matrix_and_bias_forces_against_the_parameters(mj, mujoco_mod, params):
     """Ball chain: M = M_total Jv'Jv + sum J_w' I J_w + armature from the parameters, and the bias
     (Newton-Euler: J_w' (I Jdot_w v + w x I w) plus gravity, Jdot_w v by central differences along
@@ -312,8 +312,8 @@ def test_rim_touches_where_the_analytic_model_does(mj, mujoco_mod):
     lay = mapping.layout(True)
     for q2 in np.radians([5.0, 20.0, -25.0, 40.0]):
         for q3 in (0.0, 1.3, 4.0):
-            h = mapping.rim_height(q2, PAPER.Rw, "ellipsoid", w)
-            qpos, _ = mapping.to_engine(np.array([0.4, q2, q3, 0.0, 0.0, 0.0]), np.zeros(3), 0.0, 0.0, PAPER.Rw,
+            h = mapping.rim_height(q2, DEFAULTS.Rw, "ellipsoid", w)
+            qpos, _ = mapping.to_engine(np.array([0.4, q2, q3, 0.0, 0.0, 0.0]), np.zeros(3), 0.0, 0.0, DEFAULTS.Rw,
                                         lay, height=h - 1e-6)  # 1 um into the floor
             qpos[:2] = [0.2, -0.1]
             d.qpos[:] = qpos
@@ -322,7 +322,7 @@ def test_rim_touches_where_the_analytic_model_does(mj, mujoco_mod):
             c = d.contact[0]
             assert c.dist == pytest.approx(-1e-6, abs=1e-12)
             RB = kin.R_AB(0.4, q2)
-            P_knife = d.body("wheel").xpos - PAPER.Rw * RB[:, 1]
+            P_knife = d.body("wheel").xpos - DEFAULTS.Rw * RB[:, 1]
             # the ellipsoid's support point is -w^2 sin(q2) / h along b3; MuJoCo's contact point is
             # midway through the 1 um overlap, 0.5 um up along a_z (whose b3 component is sin q2)
             off_plane = np.dot(c.pos - d.body("wheel").xpos, RB[:, 2])
@@ -355,8 +355,8 @@ def test_mapping_round_trip_all_at_once(mj, rotor, chain):
     if not rotor:
         q[:, 5] = 0.0
     assert mapping.roundtrip_error(scenarios.load("paper_robot" if rotor else "paper_disk")) < 1e-12
-    qpos, qvel = mapping.to_engine(q, u, 0.3, 1500.0, PAPER.Rw, lay)
-    q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay, q7=None if rotor else q[:, 5])
+    qpos, qvel = mapping.to_engine(q, u, 0.3, 1500.0, DEFAULTS.Rw, lay)
+    q_back, u_back = mapping.from_engine(qpos, qvel, DEFAULTS.Rw, lay, q7=None if rotor else q[:, 5])
     dq = q_back - q
     if chain == "ball":
         dq[:, [0, 2]] = np.angle(np.exp(1j * dq[:, [0, 2]]))
@@ -371,8 +371,8 @@ def test_mapping_round_trip_of_reference_states(mj, reference, chain):
     ref = reference("paper_robot", 1.0)
     lay = mapping.layout(True, chain)
     idx = [0, 137, 501, 999]
-    qpos, qvel = mapping.to_engine(ref.q[idx], ref.u[idx], 0.0, 1500.0, PAPER.Rw, lay)
-    q_back, u_back = mapping.from_engine(qpos, qvel, PAPER.Rw, lay, like=(ref.q[0, 0], ref.q[0, 2]))
+    qpos, qvel = mapping.to_engine(ref.q[idx], ref.u[idx], 0.0, 1500.0, DEFAULTS.Rw, lay)
+    q_back, u_back = mapping.from_engine(qpos, qvel, DEFAULTS.Rw, lay, like=(ref.q[0, 0], ref.q[0, 2]))
     np.testing.assert_allclose(q_back, ref.q[idx], rtol=0, atol=1e-12)
     np.testing.assert_allclose(u_back, ref.u[idx], rtol=0, atol=1e-12)
 
@@ -390,15 +390,15 @@ def test_chain_is_the_papers_geometry(mj, mujoco_mod, chain):
     v6 = np.zeros(6)
     for i in range(len(q)):
         q7d, Om = 0.3, 1500.0
-        qpos, qvel = mapping.to_engine(q[i], u[i], q7d, Om, PAPER.Rw, lay, q8=0.9)
+        qpos, qvel = mapping.to_engine(q[i], u[i], q7d, Om, DEFAULTS.Rw, lay, q8=0.9)
         d.qpos[:], d.qvel[:] = qpos, qvel
         mujoco_mod.mj_forward(m, d)
         q1, q2, q3, q4, q5, q7 = q[i]
         np.testing.assert_allclose(d.body("carrier").xmat.reshape(3, 3), kin.R_AB(q1, q2), atol=1e-14)
         np.testing.assert_allclose(d.body("wheel").xmat.reshape(3, 3), kin.R_AC(q1, q2, q3), atol=1e-14)
         np.testing.assert_allclose(d.body("rotor").xmat.reshape(3, 3), kin.R_AG(q1, q2, q7, 0.9), atol=1e-14)
-        np.testing.assert_allclose(d.body("wheel").xpos, kin.centre(q1, q2, q4, q5, PAPER.Rw), atol=1e-14)
-        bv = kin.body_velocities(q1, q2, q7, *u[i], q7d, Om, PAPER.Rw)
+        np.testing.assert_allclose(d.body("wheel").xpos, kin.centre(q1, q2, q4, q5, DEFAULTS.Rw), atol=1e-14)
+        bv = kin.body_velocities(q1, q2, q7, *u[i], q7d, Om, DEFAULTS.Rw)
         for body, w in (("carrier", "w_B"), ("wheel", "w_C"), ("rotor", "w_G")):
             mujoco_mod.mj_objectVelocity(m, d, mujoco_mod.mjtObj.mjOBJ_BODY, m.body(body).id, v6, 0)
             np.testing.assert_allclose(v6[:3], bv[w], atol=1e-11 * (1 + np.abs(bv[w]).max()))
@@ -421,7 +421,7 @@ def test_no_slip_at_t0(mj, mujoco_mod):
     v6 = np.zeros(6)
     mujoco_mod.mj_objectVelocity(m, d, mujoco_mod.mjtObj.mjOBJ_BODY, m.body("wheel").id, v6, 0)
     b2 = d.body("carrier").xmat.reshape(3, 3)[:, 1]  # the carrier's frame is B
-    r = -PAPER.Rw * b2
+    r = -DEFAULTS.Rw * b2
     v_point = v6[3:] + np.cross(v6[:3], r)
     assert np.linalg.norm(v_point) < 1e-12
     sens = d.sensor("rim_contact").data  # found, force (3), dist, linvel (3) in the contact frame
@@ -583,7 +583,7 @@ def test_pitch_constraint_and_closed_contact(mj, mujoco_mod):
     assert np.abs(pitch).max() < 1e-5
     from gyrowheel.engines.mujoco.gyrover import mapping
 
-    q, _ = mapping.from_engine(qpos, qvel, PAPER.Rw, lay)
+    q, _ = mapping.from_engine(qpos, qvel, DEFAULTS.Rw, lay)
     R_AC = mapping.wheel_motion(qpos, qvel, lay)[0]
     q3_pose = kin.angles_from_wheel(R_AC)[2]
     assert np.abs(np.angle(np.exp(1j * (qpos[:, lay.wheel] - q3_pose)))).max() < 1e-5

@@ -20,7 +20,7 @@ from gyrowheel import engines, scenarios
 from gyrowheel.models.gyrover import kinematics as kin
 from gyrowheel.models.gyrover.dynamics import rhs_py
 from gyrowheel.models.gyrover.packed import pack
-from gyrowheel.models.gyrover.params import PAPER, Params
+from gyrowheel.models.gyrover.params import DEFAULTS, Params
 
 ROOT = Path(__file__).resolve().parents[1]
 CUSTOM = Params(g=9.7, Mw=2.0, Mp=3.1, Mg=1.7, Rw=0.23, Rg=0.07)
@@ -38,7 +38,7 @@ def pe():
     return require_engine("pinocchio")
 
 
-def _model(pe, params=PAPER):
+def _model(pe, params=DEFAULTS):
     from gyrowheel.engines.pinocchio.gyrover.build import build_model
 
     model, _ = build_model(params)
@@ -91,7 +91,7 @@ def test_committed_urdf_is_generated_and_parses(pe):
     from gyrowheel.engines.pinocchio.gyrover.build import urdf
 
     text = (ROOT / "models/gyrover/urdf/gyrowheel_pinocchio.urdf").read_text()
-    assert text == urdf(PAPER)
+    assert text == urdf(DEFAULTS)
     assert text.splitlines()[1] == f"<!-- {HEADER} -->"
     import pinocchio as pin
 
@@ -100,7 +100,7 @@ def test_committed_urdf_is_generated_and_parses(pe):
     assert [j.shortname() for j in m.joints[1:]].count("JointModelRZ") == 3  # heading, wheel, rotor
 
 
-@pytest.mark.parametrize("par", [PAPER, CUSTOM, PAPER.replace(Rg=0.0)], ids=["paper", "custom", "disk"])
+@pytest.mark.parametrize("par", [DEFAULTS, CUSTOM, DEFAULTS.replace(Rg=0.0)], ids=["paper", "custom", "disk"])
 def test_mass_properties_read_back(pe, par):
     import pinocchio as pin
 

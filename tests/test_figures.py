@@ -67,9 +67,9 @@ def runs(reference):
     return ref, eng
 
 
-def test_paper_figures_have_no_solid_block_and_show_the_reference(runs, tmp_path):
+def test_the_robots_figures_have_no_solid_block_and_show_the_reference(runs, tmp_path):
     ref, eng = runs
-    paths = robot_figures.paper_figures(eng, tmp_path, prefix="kane_", reference=ref)
+    paths = robot_figures.figures(eng, tmp_path, prefix="kane_", reference=ref)
     assert [p.name for p in paths] == ["kane_fig2_coordinates.png", "kane_fig3_contact_path.png", "kane_fig4_rates.png"]
     counts = []
     for p in paths:

@@ -127,7 +127,7 @@ def test_jacobi_integral_rate_is_the_power_of_the_loads(K):
     power = s.T2s * qdot[2] + s.tau_rs * u3 + s.tau_ys * qdot[0]
     assert _zero(dh - power)
     assert _zero(dh.subs({s.T2s: 0, s.tau_rs: 0, s.tau_ys: 0}))
-    # h = T2 - T0 + V, and T0 (free of u) is the rotor's spin energy I_G Omega^2 at q7dot = 0
+    # h = K2 - K0 + V, and K0 (free of u) is the rotor's spin energy I_G Omega^2 at q7dot = 0
     assert _zero(K.T_parts[2].subs(sub) - s.I_G * s.Omega**2)
 
 

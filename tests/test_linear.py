@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from gyrowheel.models.gyrover import PAPER, STATE_NAMES
+from gyrowheel.models.gyrover import DEFAULTS, STATE_NAMES
 from gyrowheel.models.gyrover.dynamics import rhs_py
 from gyrowheel.models.gyrover.linear import (RHS_STATE, linearise, operating_point, pair_square, reduced,
                                     spectrum)
@@ -14,9 +14,9 @@ from gyrowheel.models.gyrover.packed import hold_inputs, pack_free
 
 # asymmetric states (not steady motions): every entry of the Jacobian is exercised
 STATES = [
-    (PAPER, [0.3, math.radians(20), 0.1, 0.2, -0.3, 0.4, -0.7, 15.0], 0.2, 1500.0, 0.05, 0.3),
-    (PAPER.replace(Rw=0.25, Mp=3.0, Rg=0.07), [-1.1, -0.6, 2.0, 0.0, 0.0, -2.0, 1.3, -4.0], -0.4, -800.0, -0.2, -0.1),
-    (PAPER.replace(Rg=0.0), [2.0, 1.2, 0.0, 1.0, 1.0, 0.5, 3.0, 2.0], 0.0, 0.0, 0.0, 0.0),
+    (DEFAULTS, [0.3, math.radians(20), 0.1, 0.2, -0.3, 0.4, -0.7, 15.0], 0.2, 1500.0, 0.05, 0.3),
+    (DEFAULTS.replace(Rw=0.25, Mp=3.0, Rg=0.07), [-1.1, -0.6, 2.0, 0.0, 0.0, -2.0, 1.3, -4.0], -0.4, -800.0, -0.2, -0.1),
+    (DEFAULTS.replace(Rg=0.0), [2.0, 1.2, 0.0, 1.0, 1.0, 0.5, 3.0, 2.0], 0.0, 0.0, 0.0, 0.0),
 ]
 
 
@@ -64,9 +64,9 @@ def test_jacobian_matches_central_differences(case):
     assert np.all(A[[0, 1, 2, 5, 6, 7], 0] == 0) and np.any(A[3:5, 0] != 0)
 
 
-@pytest.mark.parametrize("params,q2_deg,u3,Om", [(PAPER, 20.0, 15.0, 1500.0), (PAPER, -35.0, 4.0, 300.0),
-                                                 (PAPER.replace(Rg=0.0), 20.0, 15.0, 0.0),
-                                                 (PAPER.replace(Rg=0.0), 60.0, 2.0, 0.0)])
+@pytest.mark.parametrize("params,q2_deg,u3,Om", [(DEFAULTS, 20.0, 15.0, 1500.0), (DEFAULTS, -35.0, 4.0, 300.0),
+                                                 (DEFAULTS.replace(Rg=0.0), 20.0, 15.0, 0.0),
+                                                 (DEFAULTS.replace(Rg=0.0), 60.0, 2.0, 0.0)])
 def test_spectrum_of_steady_turns(params, q2_deg, u3, Om):
     """About a steady turn: four ignorable zeros, two steady-family zeros (the reduced block
     has rank 2), and the pair from the trace formula, which numpy's eigenvalues confirm (to
@@ -88,9 +88,9 @@ def test_spectrum_of_steady_turns(params, q2_deg, u3, Om):
 
 
 def test_upright_operating_point_and_bad_inputs():
-    x0 = operating_point(PAPER, "upright", 0.7, 0.0, 9.0, 1500.0)
+    x0 = operating_point(DEFAULTS, "upright", 0.7, 0.0, 9.0, 1500.0)
     assert x0.tolist() == [0, 0, 0, 0, 0, 0, 0, 9.0]
     with pytest.raises(ValueError, match="about"):
-        operating_point(PAPER, "sideways", 0.0, 0.0, 9.0, 1500.0)
+        operating_point(DEFAULTS, "sideways", 0.0, 0.0, 9.0, 1500.0)
     with pytest.raises(ValueError, match="8 values"):
-        linearise(PAPER, [0.0] * 9)
+        linearise(DEFAULTS, [0.0] * 9)

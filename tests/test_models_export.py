@@ -45,7 +45,7 @@ def exported(tmp_path_factory):
 def test_every_model_file_is_written_for_the_scenarios_parameters(exported):
     case, out, stdout = exported
     sc = gyrowheel.load_scenario(case)
-    expect = gyrowheel.model_files(sc)
+    expect = gyrowheel.description_files(sc)
     assert len(expect) >= 4  # MJCF robot and scene, two URDFs (and Drake's SDF)
     paper = gyrowheel.load_scenario("paper_robot").params
     differ = 0
@@ -59,11 +59,11 @@ def test_every_model_file_is_written_for_the_scenarios_parameters(exported):
 
 
 def _ref(path):
-    return next(sp.model_files[path] for sp in map(engines.spec, engines.names()) if path in sp.model_files)
+    return next(sp.description_files[path] for sp in map(engines.spec, engines.names()) if path in sp.description_files)
 
 
 def _owner(path):
-    return next(n for n in engines.names() if path in engines.spec(n).model_files)
+    return next(n for n in engines.names() if path in engines.spec(n).description_files)
 
 
 def _engine_text(name, sc, path):
@@ -77,7 +77,7 @@ def _engine_text(name, sc, path):
     pytest.fail(f"{name}: no way to read the model its stepper built")
 
 
-@pytest.mark.parametrize("path", sorted(p for n in engines.names() for p in engines.spec(n).model_files))
+@pytest.mark.parametrize("path", sorted(p for n in engines.names() for p in engines.spec(n).description_files))
 def test_the_written_file_is_what_the_engine_runs(exported, path):
     case, out, _ = exported
     name = _owner(path)

@@ -17,7 +17,7 @@ from gyrowheel.cli import main
 from gyrowheel.harness.modes import (engine_task, parse_sweep, perturbed_scenario, reference_boundaries,
                                      reference_rows, run_modes, scenario_at)
 from gyrowheel.harness.spectra import fit_pair, matrix_pencil
-from gyrowheel.models.gyrover import PAPER, Params
+from gyrowheel.models.gyrover import DEFAULTS, Params
 from gyrowheel.models.gyrover.dynamics import rhs_py
 from gyrowheel.models.gyrover.linear import linearise, operating_point, pair_square, spectrum
 from gyrowheel.models.gyrover.packed import pack_free
@@ -160,7 +160,7 @@ def test_greenhill_thin_disk_critical_speed():
             assert math.isclose(pair_square(A), _upright_lambda2(p, W, 0.0), rel_tol=RTOL, abs_tol=1e-12)
     # the paper's disk (the carrier and rotor as point masses at the centre) is not uniform:
     # same formula, its own A, C, M
-    p = PAPER.replace(Rg=0.0)
+    p = DEFAULTS.replace(Rg=0.0)
     Wc = math.sqrt(p.M * p.g * p.Rw / (2 * (2 * p.I_C + p.M * p.Rw ** 2)))
     bs = reference_boundaries(load("paper_disk"), "upright", "initial.u3", np.linspace(0, 20, 41))
     assert len(bs) == 1 and math.isclose(bs[0]["value"], Wc, rel_tol=BTOL)
@@ -173,7 +173,7 @@ def test_greenhill_gyrostat_on_the_axle():
     the axle. Without advance (u3 = 0) the boundary over Omega is K^2 = A M g a; rolling, the
     boundary over u3 at fixed Omega is the positive root of lambda^2 = 0 (a quadratic in W),
     and the eigenvalues follow the closed form over both sweeps."""
-    p = PAPER
+    p = DEFAULTS
     A_ = p.I_C + p.I_G
     Om_c = math.sqrt(A_ * p.M * p.g * p.Rw) / (2 * p.I_G)
     sc = _scenario(p, q2=0.0, q7=0.0, u3=0.0, Omega=1.0)
@@ -298,7 +298,7 @@ def test_modes_command_writes_csv_json_and_plot(tmp_path):
     assert len(rows) == 21 * 8
     assert sum(r["kind"] == "zero: ignorable" for r in rows) == 21 * 4
     doc = json.loads((out / "modes.json").read_text())
-    p = PAPER.replace(Rg=0.0)
+    p = DEFAULTS.replace(Rg=0.0)
     Wc = math.sqrt(p.M * p.g * p.Rw / (2 * (2 * p.I_C + p.M * p.Rw ** 2)))
     assert math.isclose(doc["boundaries"]["reference"][0]["value"], Wc, rel_tol=BTOL)
     assert "git" in doc["provenance"]

@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from gyrowheel.models.gyrover.params import PAPER, Params, ParamsError
+from gyrowheel.models.gyrover.params import DEFAULTS, Params, ParamsError
 from gyrowheel.scenarios import (ScenarioError, Signal, SignalError, builtin, builtin_names,
                                  from_dict, load)
 
 
 def test_paper_params_and_derived_inertias():
-    p = PAPER
+    p = DEFAULTS
     assert (p.g, p.Mw, p.Mp, p.Mg, p.Rw, p.Rg) == (9.81, 1.25, 4.4, 2.4, 0.17, 0.05)
     assert p.I_C == pytest.approx(1.25 * 0.17**2 / 4, rel=1e-15)
     assert p.I_G == pytest.approx(2.4 * 0.05**2 / 4, rel=1e-15)
@@ -37,9 +37,9 @@ def test_builtins():
     r = builtin("paper_robot")
     assert r.initial.q2 == pytest.approx(math.radians(20))
     assert r.initial.u3 == 15.0 and r.initial.Omega == 1500.0
-    assert r.params == PAPER and r.conservative and r.params.has_rotor
+    assert r.params == DEFAULTS and r.conservative and r.params.has_rotor
     d = builtin("paper_disk")
-    assert d.params.I_G == 0.0 and d.params.M == PAPER.M and not d.params.has_rotor
+    assert d.params.I_G == 0.0 and d.params.M == DEFAULTS.M and not d.params.has_rotor
     for n in names:
         s = builtin(n)
         assert s.duration > 0 and s.description
@@ -65,7 +65,7 @@ def test_user_file(tmp_path):
     f.write_text('name = "mine"\nduration = 2.5\n[params]\nMp = 3.0\n[initial]\nq2_deg = 10\nu3 = 12\n'
                  '[inputs]\nT2 = {type = "step", t0 = 0.5, after = 0.2}\n')
     s = load(str(f))
-    assert s.name == "mine" and s.duration == 2.5 and s.params.Mp == 3.0 and s.params.Mw == PAPER.Mw
+    assert s.name == "mine" and s.duration == 2.5 and s.params.Mp == 3.0 and s.params.Mw == DEFAULTS.Mw
     assert s.initial.q2 == pytest.approx(math.radians(10)) and s.initial.u3 == 12.0
     assert s.initial.Omega == 1500.0  # missing = the paper's
     f_, F_, d_ = s.inputs.T2(np.array([0.0, 1.0]))

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gyrowheel.harness import model_files as models
-from gyrowheel.models.gyrover import MODEL_FILE_HEADER, PAPER
+from gyrowheel.harness import descriptions as models
+from gyrowheel.models.gyrover import MODEL_FILE_HEADER, DEFAULTS
 from gyrowheel.trajectory import Trajectory, write_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,7 +44,7 @@ def test_model_files_in_sync_with_parameters(path):
     gens = models.available()
     assert path in gens, f"no generator for {path} in this build"
     committed = (ROOT / path).read_text()
-    fresh = gens[path](PAPER)
+    fresh = gens[path](DEFAULTS)
     assert MODEL_FILE_HEADER in "\n".join(fresh.splitlines()[:3])
     assert committed == fresh, f"{path} drifted from the parameters: run `gyrowheel models`"
 
@@ -58,6 +58,6 @@ def test_model_files_follow_parameter_changes(path):
     """A changed parameter changes the generated file (the generator really reads Params)."""
     gens = models.available()
     assert path in gens
-    a = gens[path](PAPER)
-    b = gens[path](PAPER.replace(Mw=1.2345, Rw=0.1789))
+    a = gens[path](DEFAULTS)
+    b = gens[path](DEFAULTS.replace(Mw=1.2345, Rw=0.1789))
     assert a != b

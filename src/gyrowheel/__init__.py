@@ -9,10 +9,10 @@ The API (docs/api.md) lives in :mod:`gyrowheel.api` and is imported on first use
 ``import gyrowheel`` stays fast and imports no engine package.
 """
 
-__all__ = ["__version__", "load_scenario", "simulate", "reference", "compare", "model_files",
+__all__ = ["__version__", "load_scenario", "simulate", "reference", "compare", "description_files",
            "engine_names", "capabilities", "REFERENCE_SETTINGS", "Trajectory", "Scenario"]
 
-_API = {"load_scenario", "simulate", "reference", "compare", "model_files", "engine_names",
+_API = {"load_scenario", "simulate", "reference", "compare", "description_files", "model_files", "engine_names",
         "capabilities", "REFERENCE_SETTINGS"}
 
 

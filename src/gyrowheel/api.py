@@ -3,7 +3,7 @@
 ``load_scenario`` reads a built-in or a TOML file, ``simulate`` runs one engine, ``reference``
 runs the analytic Kane reference at the settings every comparison is judged against
 (``REFERENCE_SETTINGS``: rtol = atol = 1e-12), ``compare`` runs engines against that
-reference and returns their metrics, ``model_files`` renders the model files each engine
+reference and returns their metrics, ``description_files`` renders the model files each engine
 builds for a scenario (at its default settings). Every trajectory is a :class:`gyrowheel.trajectory.Trajectory` in the
 paper's coordinates (``Trajectory.to_numpy`` / ``to_pandas``).
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["load_scenario", "simulate", "reference", "compare", "model_files", "engine_names",
+__all__ = ["load_scenario", "simulate", "reference", "compare", "description_files", "engine_names",
            "capabilities", "REFERENCE_SETTINGS"]
 
 from .kane.engine import REFERENCE_SETTINGS  # the settings compare and the test suite judge by
@@ -89,15 +89,20 @@ def compare(scenario, engines=None, *, duration: float | None = None, sample: fl
     return cmp
 
 
-def model_files(scenario, engine: str | None = None) -> dict:
-    """``{file name: text}``: the model files (MJCF, URDF, SDF) the engines build for this
-    scenario's parameters at their default settings (``gyrowheel models --scenario``)."""
+def description_files(scenario, engine: str | None = None) -> dict:
+    """``{file name: text}``: the description files (MJCF, URDF, SDF) the engines build for this
+    scenario's model and parameters at their default settings (``gyrowheel models --scenario``)."""
     from . import engines
     from .contract import load_ref
+    from .harness.descriptions import model_of
 
-    params = load_scenario(scenario).params
-    names = engines.names() if engine is None else [engine]
-    return {path: load_ref(ref)(params) for n in names for path, ref in engines.spec(n).model_files.items()}
+    sc = load_scenario(scenario)
+    names = engines.names() if engine is None else [engines.spec(engine).name]
+    return {path: load_ref(ref)(sc.params) for n in names for path, ref in engines.spec(n).description_files.items()
+            if model_of(path) == sc.model}
+
+
+model_files = description_files  # its name before the model axis (``model`` now means the benchmark model)
 
 
 def engine_names() -> list:

@@ -23,7 +23,7 @@ import numpy as np
 from .segment import Segment
 from .settings import Setting, SettingsError
 
-__all__ = ["EngineSpec", "Stepper", "Segment", "roundtrip_states", "EngineError", "EngineUnavailable", "SettingsError",
+__all__ = ["EngineSpec", "Stepper", "Segment", "BodyPart", "roundtrip_states", "EngineError", "EngineUnavailable", "SettingsError",
            "Setting", "scenario_features"]
 
 
@@ -59,6 +59,23 @@ class Stepper(Protocol):
         """Counters of the run so far (steps, function evaluations, time inside the engine)."""
 
 
+@dataclass(frozen=True)
+class BodyPart:
+    """One body of an engine's model, read back from the engine: which of the model's bodies
+    it carries (several when the engine welds them into one, none for a massless helper such
+    as a prismatic stage or a gimbal), its mass (kg) and its inertia tensor about its own mass
+    centre (kg m^2, 3x3, in the axes of the model body's frame). ``placeholder`` is an inertia
+    (kg m^2, per axis) the engine needs where the model has none (MuJoCo rejects a zero inertia
+    on a moving body), with ``why``."""
+
+    name: str  # the engine's name for it
+    carries: tuple  # the model's body names (ModelSpec.bodies)
+    mass: float
+    inertia: Any  # (3, 3)
+    placeholder: float = 0.0
+    why: str = ""
+
+
 def _always(_settings) -> bool:
     return False
 
@@ -83,8 +100,13 @@ class EngineSpec:
     free_rotor: Callable[[dict], bool] = _always  # the run leaves the rotor free (T + V is the invariant)
     supports: frozenset = frozenset()  # the models' scenario features (ModelSpec.feature_names) this engine runs
     models: tuple = ("gyrover",)  # the benchmark models this engine builds (gyrowheel.models)
-    model_files: dict = field(default_factory=dict)  # repo path -> "module:function(params) -> str"
-    mapping_roundtrip: str = ""  # "module:function(scenario) -> max error" (contract test)
+    description_files: dict = field(default_factory=dict)  # repo path -> "module:function(params) -> str"
+    # {model: "module:function(scenario) -> max error"}: the model's state to the engine's and back
+    mapping_roundtrip: dict = field(default_factory=dict)
+    # {model: "module:function(stepper) -> [BodyPart]"}: the masses and inertias as the engine
+    # holds them after building, read back from the engine (tests/test_bodies.py compares them
+    # with the model's body table, ModelSpec.bodies)
+    bodies: dict = field(default_factory=dict)
     reference: bool = False  # the analytic reference
     # fills the settings a user did not give (name -> string or value) before they are checked:
     # a preset such as "PyBullet's own defaults"; None: the declared defaults

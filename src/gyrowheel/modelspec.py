@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["ModelSpec", "Input", "Event", "ROLES", "ScenarioError", "schema_error", "schema_number", "schema_table"]
+__all__ = ["ModelSpec", "Input", "Event", "Body", "diagonal_inertia", "ROLES", "ScenarioError", "schema_error", "schema_number", "schema_table"]
 
 # the roles the harness reads by name (metrics err_<role>_max, figures, events); a model maps
 # each role it has to one of its columns (``path``: the two ground-plane coordinates of the
@@ -80,6 +80,37 @@ class Event:
     message: Callable[[float, float], str]
 
 
+@dataclass(frozen=True)
+class Body:
+    """One rigid body of a model, as every engine builder must build it (``ModelSpec.bodies``).
+
+    ``inertia`` is the 3x3 tensor (kg m^2) about the body's mass centre in the axes of its
+    ``frame`` (a frame of the model's conventions doc); ``centre`` is the mass centre (m) in that
+    frame, or in the model's reference configuration when the frame says so. ``joint`` says
+    how it moves relative to its parent and ``drive`` what moves that joint: "free", "torque"
+    (an input torque), "prescribed" (an input angle or rate) or "motor" (held at a speed).
+    """
+
+    name: str
+    frame: str
+    mass: float  # kg
+    inertia: tuple  # ((Ixx, Ixy, Ixz), (Ixy, Iyy, Iyz), (Ixz, Iyz, Izz)), kg m^2, about the mass centre
+    centre: tuple = (0.0, 0.0, 0.0)  # m
+    parent: str = ""
+    joint: str = ""
+    drive: str = "free"
+
+    @property
+    def diagonal(self) -> tuple:
+        """(Ixx, Iyy, Izz), kg m^2: the principal moments when the frame's axes are principal."""
+        return tuple(self.inertia[i][i] for i in range(3))
+
+
+def diagonal_inertia(a: float, b: float, c: float) -> tuple:
+    """The tensor diag(a, b, c) as ``Body.inertia`` holds it."""
+    return ((a, 0.0, 0.0), (0.0, b, 0.0), (0.0, 0.0, c))
+
+
 def _no_rates(x: np.ndarray, scenario) -> np.ndarray:
     return np.zeros_like(np.atleast_2d(x))
 
@@ -131,6 +162,9 @@ class ModelSpec:
     conventions: str = ""  # the doc of the model's frames, coordinates and assumptions
     derivation: str = ""  # the derivation's doc, a resource of ``package`` (the report's appendix)
     default_scenario: str = ""
+    # "module:function(params) -> tuple[Body]": the bodies every engine builds (masses, inertias,
+    # frames, which joints are driven); one place per model, read by the builders and the tests
+    bodies: str = ""
 
     @property
     def state(self) -> tuple:

@@ -7,7 +7,8 @@ takes exactly the checklist (this module + one registry line).
 
 import numpy as np
 
-from gyrowheel.contract import EngineSpec, Segment
+from gyrowheel.contract import BodyPart, EngineSpec, Segment
+from gyrowheel.models.gyrover.bodies import bodies
 from gyrowheel.models.gyrover.scenario import FEATURES
 from gyrowheel.models.gyrover.dynamics import rhs_py
 from gyrowheel.models.gyrover.packed import hold_inputs, inputs_at, pack
@@ -18,6 +19,7 @@ class StubStepper:
     chunk = 0.1
 
     def __init__(self, scenario, settings):
+        self.scenario = scenario
         self.settings = settings
         self.dt = settings["dt"]
         self.p = pack(scenario)
@@ -57,6 +59,11 @@ def roundtrip_error(scenario):
     return 0.0  # the engine's state is the paper's
 
 
+def read_bodies(stepper):
+    """The stub integrates the model's own equations: its bodies are the model's table."""
+    return [BodyPart(b.name, (b.name,), b.mass, np.array(b.inertia)) for b in bodies(stepper.scenario.params)]
+
+
 ENGINE = EngineSpec(
     name="stub",
     summary="the model's equations, RK4 at a fixed step (contract test)",
@@ -69,5 +76,6 @@ ENGINE = EngineSpec(
     sweep=(("rk4", {}, "dt", (2e-3, 1e-3)),),
     shown=(),
     supports=frozenset(FEATURES) - {"rotor.free"},
-    mapping_roundtrip="stub_engine:roundtrip_error",
+    mapping_roundtrip={"gyrover": "stub_engine:roundtrip_error"},
+    bodies={"gyrover": "stub_engine:read_bodies"},
 )

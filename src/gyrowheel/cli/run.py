@@ -131,28 +131,36 @@ def _is_repo(root: Path) -> bool:
 
 
 def cmd_models(args) -> int:
-    from ..harness import model_files
-    from ..models.gyrover import PAPER
+    from ..harness import descriptions
     from ..trajectory import write_atomic
 
     root = Path(args.root)
-    gens = model_files.available()
+    gens = descriptions.available()
     if args.only:
-        known = model_files.paths()
+        known = descriptions.paths()
         unknown = [o for o in args.only if o not in known]
         if unknown:
             raise CLIError(f"--only {unknown[0]!r}: not a generated model; known: {', '.join(known)}")
         gens = {k: v for k, v in gens.items() if k in args.only}
     if args.scenario and args.check:
-        raise CLIError("--check compares the repository's models/ with the paper's parameters; it takes no --scenario")
+        raise CLIError("--check compares the repository's models/ with each model's default parameters; "
+                       "it takes no --scenario")
     if args.scenario and not args.out:
-        raise CLIError("--out: required with --scenario (the repository's models/ hold the paper's parameters)")
-    params = load_scenario(args).params if args.scenario else PAPER
+        raise CLIError("--out: required with --scenario (the repository's models/ hold each model's default "
+                       "parameters)")
+    if args.scenario:  # one scenario: its model's files, with its parameters
+        sc = load_scenario(args)
+        gens = {k: v for k, v in gens.items() if descriptions.model_of(k) == sc.model}
+        params_of = {sc.model: sc.params}
+    else:
+        params_of = {m: descriptions.default_params(m) for m in {descriptions.model_of(k) for k in gens}}
+    if args.scenario and not gens:
+        raise CLIError(f"--scenario: no engine writes description files for model {sc.model!r}")
     if args.check:
         bad = 0
         for path, fn in gens.items():
             f = root / path
-            if not f.is_file() or f.read_text() != fn(PAPER):
+            if not f.is_file() or f.read_text() != fn(params_of[descriptions.model_of(path)]):
                 print(f"{f}: differs from the generated model; run `gyrowheel models`")
                 bad += 1
         return 1 if bad else 0
@@ -161,12 +169,13 @@ def cmd_models(args) -> int:
         # by its name, so the two stay side by side)
         out = out_dir(args.out, args)
         # models/<model>/mjcf/x.xml -> OUT/mjcf/x.xml
-        files = {out / Path(*Path(path).parts[2:]): fn(params) for path, fn in gens.items()}
+        files = {out / Path(*Path(path).parts[2:]): fn(params_of[descriptions.model_of(path)])
+                 for path, fn in gens.items()}
     else:
         if not _is_repo(root):
             raise CLIError(f"--out: required outside the gyrowheel repository ({str(root.resolve())!r} has no "
                            "gyrowheel pyproject.toml; give --out DIR, or --root REPO)")
-        files = {root / path: fn(params) for path, fn in gens.items()}
+        files = {root / path: fn(params_of[descriptions.model_of(path)]) for path, fn in gens.items()}
     for f, text in files.items():  # every text rendered before the first file is written
         print(write_atomic(f, text, parents=True))
     return 0

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..models.gyrover import kinematics as kin
-from ..models.gyrover.params import PAPER, Params
+from ..models.gyrover.params import DEFAULTS, Params
 
 __all__ = ["Pose", "Drawing", "poses", "frame_times", "animate", "pick_renderer", "gl_available", "FORMATS",
            "AnimationError", "COLOURS", "floor_xml", "add_robot_geoms", "params_of"]
@@ -85,7 +85,7 @@ class Drawing:
 def params_of(traj) -> Params:
     """The trajectory's robot (its scenario's params in the CSV header), else the paper's."""
     d = (traj.meta.get("scenario") or {}).get("params")
-    return Params(**d) if d else PAPER
+    return Params(**d) if d else DEFAULTS
 
 
 def frame_times(trajs, fps: float, speed: float = 1.0, duration: float | None = None) -> np.ndarray:

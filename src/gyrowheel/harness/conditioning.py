@@ -123,7 +123,7 @@ def gains(pr: dict, horizon: float | None = None) -> dict:
 def mapping_error(engine: str, sc: Scenario) -> float:
     """The engine's initial-state mapping error (its declared ``mapping_roundtrip``); 0 where the
     engine integrates the paper's coordinates themselves (no mapping)."""
-    ref = eng.spec(engine).mapping_roundtrip
+    ref = eng.spec(engine).mapping_roundtrip.get(sc.model)
     if not ref:
         return 0.0
     mod, _, fn = ref.partition(":")

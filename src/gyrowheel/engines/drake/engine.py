@@ -143,6 +143,7 @@ ENGINE = EngineSpec(
            ("continuous radau3", {"plant": "continuous", "integrator": "radau3"}, "accuracy", (1e-2, 1e-3, 1e-4))),
     shown=("plant", "approximation", "integrator"),
     supports=frozenset({"inputs.T1eq", "inputs.T2"}),
-    model_files={"models/gyrover/sdf/gyrowheel_drake.sdf": "gyrowheel.engines.drake.gyrover.build:robot_sdf"},
-    mapping_roundtrip="gyrowheel.engines.drake.gyrover.mapping:roundtrip_error",
+    description_files={"models/gyrover/sdf/gyrowheel_drake.sdf": "gyrowheel.engines.drake.gyrover.build:robot_sdf"},
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.drake.gyrover.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.drake.gyrover.bodies:read_bodies"},
 )

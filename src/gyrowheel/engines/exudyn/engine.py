@@ -88,6 +88,7 @@ ENGINE = EngineSpec(
     shown=("integrator", "rotor"),
     free_rotor=lambda settings: settings["rotor"] == "free",
     supports=frozenset(FEATURES),
-    model_files={},
-    mapping_roundtrip="gyrowheel.engines.exudyn.gyrover.mapping:roundtrip_error",
+    description_files={},
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.exudyn.gyrover.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.exudyn.gyrover.bodies:read_bodies"},
 )

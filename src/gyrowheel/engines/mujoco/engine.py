@@ -184,9 +184,10 @@ ENGINE = EngineSpec(
     shown=("integrator", "solver", "cone", "rotor"),
     free_rotor=lambda settings: settings["rotor"] == "free",
     supports=frozenset({"inputs.T1eq", "inputs.T2", "rotor.free"}),
-    model_files={
+    description_files={
         "models/gyrover/mjcf/gyrowheel.xml": "gyrowheel.engines.mujoco.gyrover.build:robot_xml",
         "models/gyrover/mjcf/scene.xml": "gyrowheel.engines.mujoco.gyrover.build:scene_xml",
     },
-    mapping_roundtrip="gyrowheel.engines.mujoco.gyrover.mapping:roundtrip_error",
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.mujoco.gyrover.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.mujoco.gyrover.bodies:read_bodies"},
 )

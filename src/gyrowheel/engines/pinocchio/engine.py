@@ -54,6 +54,7 @@ ENGINE = EngineSpec(
     shown=("method",),
     free_rotor=lambda settings: False,  # the rotor speed is prescribed (a joint rate)
     supports=frozenset(FEATURES) - {"rotor.free"},
-    model_files={"models/gyrover/urdf/gyrowheel_pinocchio.urdf": "gyrowheel.engines.pinocchio.gyrover.build:urdf"},
-    mapping_roundtrip="gyrowheel.engines.pinocchio.gyrover.mapping:roundtrip_error",
+    description_files={"models/gyrover/urdf/gyrowheel_pinocchio.urdf": "gyrowheel.engines.pinocchio.gyrover.build:urdf"},
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.pinocchio.gyrover.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.pinocchio.gyrover.bodies:read_bodies"},
 )

@@ -156,8 +156,9 @@ ENGINE = EngineSpec(
     shown=("solver", "rotor"),
     free_rotor=lambda settings: settings["rotor"] == "free",
     supports=frozenset(FEATURES),
-    model_files={"models/gyrover/urdf/gyrowheel_pybullet.urdf": "gyrowheel.engines.pybullet.gyrover.build:urdf"},
-    mapping_roundtrip="gyrowheel.engines.pybullet.gyrover.mapping:roundtrip_error",
+    description_files={"models/gyrover/urdf/gyrowheel_pybullet.urdf": "gyrowheel.engines.pybullet.gyrover.build:urdf"},
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.pybullet.gyrover.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.pybullet.gyrover.bodies:read_bodies"},
     preset=apply_preset,
     importer=quiet_import,
 )

@@ -23,7 +23,7 @@ from ..drawing import panel as _panel
 from ..drawing import save as _save
 from ..drawing import title as _title
 
-__all__ = ["figures", "paper_figures", "is_disk", "qdot", "params_of"]
+__all__ = ["figures", "is_disk", "qdot", "params_of"]
 
 
 def params_of(traj: Trajectory) -> Params:
@@ -107,4 +107,3 @@ def figures(traj: Trajectory, out_dir, prefix: str = "", reference: Trajectory |
 
 
 
-paper_figures = figures  # the paper's name for them

@@ -91,8 +91,8 @@ class KaneModel:
     S: sm.Matrix  # 5x3, qdot = S u
     kinetic: sm.Expr  # T, total kinetic energy (rotor spin included)
     potential: sm.Expr  # V = M g Rw cos q2
-    jacobi: sm.Expr  # h = T2 - T0 + V (parts of T by degree in u)
-    T_parts: tuple  # (T2, T1, T0)
+    jacobi: sm.Expr  # h = K2 - K0 + V (parts of T by degree in u)
+    T_parts: tuple  # (K2, K1, K0): the parts of T of degree 2, 1, 0 in u (K, so that T2 stays the drive torque)
     frames: dict  # the frames and points, for kinematics and tests
 
     @property
@@ -241,11 +241,11 @@ def derive() -> KaneModel:
     parts = {0: 0, 1: 0, 2: 0}
     for monom, coeff in Tp.terms():
         parts[sum(monom)] += coeff * sm.Mul(*[ui**k for ui, k in zip(s.u, monom)])
-    T2_, T1_, T0_ = (sm.simplify(parts[k]) for k in (2, 1, 0))
-    h = T2_ - T0_ + V
+    K2, K1, K0 = (sm.simplify(parts[k]) for k in (2, 1, 0))
+    h = K2 - K0 + V
     Tsimp = sm.simplify(T)
 
     frames = dict(fr, Pw=Pw, bodies=bodies, loads=loads, kd=kd, constraints=velocity_constraints,
                   dependent=dep, KM=KM)
-    return KaneModel(s, Mtilde, Nt, Gt, E, Ff, S, Tsimp, V, h, (T2_, T1_, T0_), frames)
+    return KaneModel(s, Mtilde, Nt, Gt, E, Ff, S, Tsimp, V, h, (K2, K1, K0), frames)
 

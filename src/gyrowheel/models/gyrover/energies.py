@@ -1,4 +1,4 @@
-"""Energy T + V and the Jacobi integral h = T2 - T0 + V along any trajectory (paper coordinates).
+"""Energy T + V and the Jacobi integral h = K2 - K0 + V along any trajectory (paper coordinates).
 
 Both come from the generated expressions of the Kane derivation, so that every engine's
 trajectory is judged by the same formula. h is conserved when friction is off, T2 = 0 and q7

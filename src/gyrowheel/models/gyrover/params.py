@@ -10,7 +10,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-__all__ = ["Params", "PAPER", "ParamsError"]
+__all__ = ["Params", "DEFAULTS", "ParamsError"]
 
 
 class ParamsError(ValueError):
@@ -85,4 +85,4 @@ class Params:
         return tuple(f.name for f in dataclasses.fields(cls))
 
 
-PAPER = Params()
+DEFAULTS = Params()  # the seed paper's robot (its Table of parameters); the model's defaults

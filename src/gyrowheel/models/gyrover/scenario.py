@@ -26,10 +26,10 @@ from .friction import Friction, FrictionError
 from .params import Params, ParamsError
 from .steady import steady_turn_u2
 
-__all__ = ["InitialState", "Inputs", "Events", "PAPER_INITIAL", "DEFAULT_FALL_DEG", "TABLES", "parse",
+__all__ = ["InitialState", "Inputs", "Events", "DEFAULT_INITIAL", "DEFAULT_FALL_DEG", "TABLES", "parse",
            "to_dict", "conservative", "features", "FEATURES"]
 
-PAPER_INITIAL = dict(q1=0.0, q2=math.radians(20.0), q3=0.0, q4=0.0, q5=0.0, q7=0.0,
+DEFAULT_INITIAL = dict(q1=0.0, q2=math.radians(20.0), q3=0.0, q4=0.0, q5=0.0, q7=0.0,
                      u1=0.0, u2=0.0, u3=15.0, Omega=1500.0)
 # the default fall angle: at 80 deg the centre of the knife-edge wheel is Rw cos 80 = 0.03 m up;
 # a real wheel's hub or shell would be on the ground, and the engines' finite-width rims no
@@ -59,16 +59,16 @@ FEATURE_HELP = {
 class InitialState:
     """The paper's state at t = 0: angles rad, q4 q5 m, speeds rad/s (Omega = q8dot)."""
 
-    q1: float = PAPER_INITIAL["q1"]
-    q2: float = PAPER_INITIAL["q2"]
-    q3: float = PAPER_INITIAL["q3"]
-    q4: float = PAPER_INITIAL["q4"]
-    q5: float = PAPER_INITIAL["q5"]
-    q7: float = PAPER_INITIAL["q7"]
-    u1: float = PAPER_INITIAL["u1"]
-    u2: float = PAPER_INITIAL["u2"]
-    u3: float = PAPER_INITIAL["u3"]
-    Omega: float = PAPER_INITIAL["Omega"]
+    q1: float = DEFAULT_INITIAL["q1"]
+    q2: float = DEFAULT_INITIAL["q2"]
+    q3: float = DEFAULT_INITIAL["q3"]
+    q4: float = DEFAULT_INITIAL["q4"]
+    q5: float = DEFAULT_INITIAL["q5"]
+    q7: float = DEFAULT_INITIAL["q7"]
+    u1: float = DEFAULT_INITIAL["u1"]
+    u2: float = DEFAULT_INITIAL["u2"]
+    u3: float = DEFAULT_INITIAL["u3"]
+    Omega: float = DEFAULT_INITIAL["Omega"]
 
     @property
     def q(self) -> tuple:
@@ -109,8 +109,8 @@ def parse(data: dict, ctx: str) -> dict:
 
     # initial state
     itab = _table(data, "initial", ctx)
-    ivals = dict(PAPER_INITIAL)
-    known = list(PAPER_INITIAL) + [a + "_deg" for a in _ANGLES]
+    ivals = dict(DEFAULT_INITIAL)
+    known = list(DEFAULT_INITIAL) + [a + "_deg" for a in _ANGLES]
     steady = False
     for k, v in itab.items():
         if k not in known:
@@ -195,7 +195,7 @@ def to_dict(sc) -> dict:
     """The model's tables of a scenario (TOML/JSON form; u2 is the solved value)."""
     return {
         "params": sc.params.as_dict(),
-        "initial": {k: getattr(sc.initial, k) for k in PAPER_INITIAL},
+        "initial": {k: getattr(sc.initial, k) for k in DEFAULT_INITIAL},
         "inputs": {"T1eq": sc.inputs.T1eq.to_spec(), "T2": sc.inputs.T2.to_spec()},
         "friction": sc.friction.to_spec(),
         "events": {"fall_angle_deg": sc.events.fall_angle_deg},

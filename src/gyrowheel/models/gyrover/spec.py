@@ -113,7 +113,7 @@ MODEL = ModelSpec(
     invariants=_invariants,
     input_power=_input_power,
     linearised_frequency=_linearised_nutation,
-    invariant_names={"jacobi": "Jacobi integral h = T2 - T0 + V (rotor held at Omega)",
+    invariant_names={"jacobi": "Jacobi integral h = K2 - K0 + V (rotor held at Omega)",
                      "energy": "energy T + V (rotor free)"},
     initial_row=_initial_row,
     rate_scale=_rate_scale,
@@ -127,5 +127,6 @@ MODEL = ModelSpec(
     conventions="docs/conventions.md",
     derivation="derivation.md",
     default_scenario="paper_robot",
+    bodies="gyrowheel.models.gyrover.bodies:bodies",
 )
 

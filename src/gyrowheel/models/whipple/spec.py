@@ -122,4 +122,5 @@ MODEL = ModelSpec(
     conventions="src/gyrowheel/models/whipple/README.md",
     derivation="README.md",
     default_scenario="whipple_benchmark",
+    bodies="gyrowheel.models.whipple.bodies:bodies",
 )

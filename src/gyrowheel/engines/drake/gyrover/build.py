@@ -32,7 +32,8 @@ from __future__ import annotations
 import math
 
 from ....models.gyrover import MODEL_FILE_HEADER as HEADER
-from ....models.gyrover.params import PAPER, Params
+from ....models.gyrover.bodies import mass_and_diagonal as _mi
+from ....models.gyrover.params import DEFAULTS, Params
 
 __all__ = ["OPTIONS", "robot_sdf", "GEOMETRIES", "JOINTS", "model_options", "motors", "SAP_FAMILY", "build_diagram",
            "plant_config"]
@@ -124,7 +125,7 @@ def _opts(options: dict) -> dict:
     return o
 
 
-def robot_sdf(params: Params = PAPER, **options) -> str:
+def robot_sdf(params: Params = DEFAULTS, **options) -> str:
     """The robot as SDFormat 1.9 (bodies, joints, actuators, the rim's collision geometry; no
     ground and no contact properties: those are added in code, per setting)."""
     o = _opts(options)
@@ -152,10 +153,10 @@ def robot_sdf(params: Params = PAPER, **options) -> str:
     a(_joint("heading", "revolute", "z_stage", "heading_stage", "0 0 1"))
     a("  <!-- carrier = lean frame B: the driving unit's point mass Mp at C* -->")
     n_small = 5 if rotor else 4
-    a(f'  <link name="carrier"><pose>{_B0}</pose>{_inertial(p.Mp - n_small * ms, 0.0, 0.0, 0.0)}</link>')
+    a(f'  <link name="carrier"><pose>{_B0}</pose>{_inertial(_mi(p, "carrier")[0] - n_small * ms, *_mi(p, "carrier")[1:])}</link>')
     a(_joint("lean", "revolute", "heading_stage", "carrier", "-1 0 0"))
     a("  <!-- wheel C: q3 about b3; the drive torque T2 acts on it, its reaction on the carrier -->")
-    a(f'  <link name="wheel"><pose>{_B0}</pose>{_inertial(p.Mw, p.I_C, p.I_C, 2 * p.I_C)}')
+    a(f'  <link name="wheel"><pose>{_B0}</pose>{_inertial(*_mi(p, "wheel"))}')
     a(f"    {_rim(p, o)}")
     a("  </link>")
     a(_joint("axle", "revolute", "carrier", "wheel", "0 -1 0", effort=None))
@@ -165,11 +166,11 @@ def robot_sdf(params: Params = PAPER, **options) -> str:
         a(f'  <link name="gimbal"><pose>{_B0}</pose>{_inertial(ms, 0.0, 0.0, 0.0)}</link>')
         a(_joint("tilt", "revolute", "carrier", "gimbal", "-1 0 0", effort=None, armature=o["tilt_armature"]))
         a("  <!-- rotor G: spin q8 about f3, held at Omega by its motor (as the tilt's) -->")
-        a(f'  <link name="rotor"><pose>{_B0}</pose>{_inertial(p.Mg, p.I_G, p.I_G, 2 * p.I_G)}</link>')
+        a(f'  <link name="rotor"><pose>{_B0}</pose>{_inertial(*_mi(p, "rotor"))}</link>')
         a(_joint("spin", "revolute", "gimbal", "rotor", "0 -1 0", effort=None, armature=o["rotor_armature"]))
     else:
         a("  <!-- bare disk (I_G = 0): the rotor is a point mass Mg at C*, welded to the carrier -->")
-        a(f'  <link name="rotor"><pose>{_B0}</pose>{_inertial(p.Mg, 0.0, 0.0, 0.0)}</link>')
+        a(f'  <link name="rotor"><pose>{_B0}</pose>{_inertial(*_mi(p, "rotor"))}</link>')
         a('  <joint name="rotor_weld" type="fixed"><parent>carrier</parent><child>rotor</child></joint>')
     a("</model>")
     a("</sdf>")

@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 
+from ....models.gyrover.bodies import mass_and_diagonal as _mi
 from ....models.gyrover import kinematics as K
 from ....models.gyrover.packed import friction_at, inputs_at
 from . import mapping
@@ -63,7 +64,7 @@ def tree_definition(params, lay: mapping.Layout) -> dict:
     links = []  # (name, joint type, parent name, rotation, offset, mass, inertia about COM, COM)
 
     rotor = lay.rotor
-    m_carrier = params.Mp + (0.0 if rotor else params.Mg)  # bare disk: the rotor is a point mass at C*
+    m_carrier = _mi(params, "carrier")[0] + (0.0 if rotor else _mi(params, "rotor")[0])  # bare disk: the rotor is a point mass at C*
     if lay.root == "contact":
         links += [("xP", JT.PrismaticX, None, np.eye(3), (0, 0, 0), 0.0, Z3, (0, 0, 0)),
                   ("yP", JT.PrismaticY, "xP", np.eye(3), (0, 0, 0), 0.0, Z3, (0, 0, 0))]
@@ -77,14 +78,14 @@ def tree_definition(params, lay: mapping.Layout) -> dict:
         ("psi", JT.RevoluteZ, top, np.eye(3), (0, 0, 0), 0.0, Z3, (0, 0, 0)),
         # the carrier: lean link, frame B, point mass at C* (zero inertia)
         ("theta", JT.RevoluteX, "psi", R_HB0, (0, 0, 0), m_carrier, Z3, off),
-        ("phi", JT.RevoluteZ, "theta", np.eye(3), off, params.Mw,
-         np.diag([params.I_C, params.I_C, 2.0 * params.I_C]), (0, 0, 0)),
+        ("phi", JT.RevoluteZ, "theta", np.eye(3), off, _mi(params, "wheel")[0],
+         np.diag(_mi(params, "wheel")[1:]), (0, 0, 0)),
     ]
     if rotor:
         links += [
             ("tilt", JT.RevoluteX, "theta", np.eye(3), off, 0.0, Z3, (0, 0, 0)),  # gimbal: massless
-            ("spin", JT.RevoluteZ, "tilt", np.eye(3), (0, 0, 0), params.Mg,
-             np.diag([params.I_G, params.I_G, 2.0 * params.I_G]), (0, 0, 0)),
+            ("spin", JT.RevoluteZ, "tilt", np.eye(3), (0, 0, 0), _mi(params, "rotor")[0],
+             np.diag(_mi(params, "rotor")[1:]), (0, 0, 0)),
         ]
     names = [ln[0] for ln in links]
     assert tuple(names) == lay.names, (names, lay.names)

@@ -3,7 +3,7 @@
 ``robot_xml(params, **options)`` is the robot (models/gyrover/mjcf/gyrowheel.xml), ``scene_xml(params,
 **options)`` the scene that includes it and adds the floor, the rim-floor contact pair and the
 simulation options (models/gyrover/mjcf/scene.xml): the mujoco_menagerie layout. The engine's
-``model_files`` (engine.py) register both, called with the paper's parameters and the engine's
+``description_files`` (engine.py) register both, called with the paper's parameters and the engine's
 default options;
 the engine compiles the same two strings for each scenario's own parameters and settings
 (:func:`compile_model`, the robot file handed over as an in-memory asset, so no file is read).
@@ -50,7 +50,8 @@ import math
 import numpy as np
 
 from ....models.gyrover import MODEL_FILE_HEADER as HEADER
-from ....models.gyrover.params import PAPER, Params
+from ....models.gyrover.bodies import mass_and_diagonal as _mi
+from ....models.gyrover.params import DEFAULTS, Params
 
 __all__ = ["OPTIONS", "robot_xml", "scene_xml", "compile_model", "ROBOT_FILE", "CENTRE_MASS",
            "PITCH_SITES"]
@@ -136,7 +137,7 @@ def _rim_geom(params: Params, o: dict) -> str:
 
 def _keyframe(params: Params, o: dict) -> list[str]:
     """The paper's section 4 initial state, so that the scene opens rolling in a viewer."""
-    from ....models.gyrover.scenario import PAPER_INITIAL as P
+    from ....models.gyrover.scenario import DEFAULT_INITIAL as P
     from .mapping import layout, to_engine
 
     rotor = params.I_G > 0.0
@@ -176,14 +177,14 @@ def _rotor_body(p: Params, o: dict, indent: str) -> list[str]:
         else:
             a(f"{indent}  <!-- spin about f3: free (no motor) -->")
             a(f'{indent}  <joint name="spin" type="hinge" axis="0 0 1"/>')
-        a(f'{indent}  <inertial pos="0 0 0" mass="{_f(p.Mg)}" diaginertia="{_v(p.I_G, p.I_G, 2 * p.I_G)}"/>')
+        a(f'{indent}  <inertial pos="0 0 0" mass="{_f(_mi(p, "rotor")[0])}" diaginertia="{_v(*_mi(p, "rotor")[1:])}"/>')
         a(f'{indent}  <geom name="rotor" type="cylinder" size="{_v(p.Rg, 0.005)}" contype="0" '
           'conaffinity="0" group="1" rgba="0.6 0.1 0.1 1"/>')
         a(f"{indent}</body>")
     else:
         a(f"{indent}<!-- bare disk (I_G = 0): the rotor is a point mass Mg at C* -->")
         a(f'{indent}<body name="rotor">')
-        a(f'{indent}  <inertial pos="0 0 0" mass="{_f(p.Mg)}" diaginertia="0 0 0"/>')
+        a(f'{indent}  <inertial pos="0 0 0" mass="{_f(_mi(p, "rotor")[0])}" diaginertia="0 0 0"/>')
         a(f"{indent}</body>")
     return L
 
@@ -205,10 +206,10 @@ def _bodies_hinge(p: Params, o: dict) -> list[str]:
     a('      <joint name="heading" type="hinge" axis="0 1 0"/>')
     a('      <joint name="lean" type="hinge" axis="-1 0 0"/>')
     a(f"      <!-- point mass Mp; the inertia {ci!r} kg m^2 only because MuJoCo rejects zero -->")
-    a(f'      <inertial pos="0 0 0" mass="{_f(p.Mp)}" diaginertia="{_v(ci, ci, ci)}"/>')
+    a(f'      <inertial pos="0 0 0" mass="{_f(_mi(p, "carrier")[0])}" diaginertia="{_v(ci, ci, ci)}"/>')
     a('      <body name="wheel">')
     a('        <joint name="wheel" type="hinge" axis="0 0 1"/>')
-    a(f'        <inertial pos="0 0 0" mass="{_f(p.Mw)}" diaginertia="{_v(p.I_C, p.I_C, 2 * p.I_C)}"/>')
+    a(f'        <inertial pos="0 0 0" mass="{_f(_mi(p, "wheel")[0])}" diaginertia="{_v(*_mi(p, "wheel")[1:])}"/>')
     a("        <!-- the contact geom: a knife-edge rim (a very thin ellipsoid) touches where the analytic "
       "model does -->")
     a("        " + _rim_geom(p, o))
@@ -237,7 +238,7 @@ def _bodies_ball(p: Params, o: dict) -> list[str]:
         a(f'      <site name="up" pos="0 0 {_f(H)}"/>')
     a(f'      <body name="wheel" quat="{_v(*_QUAT_B0)}">')
     a('        <joint name="orientation" type="ball"/>')
-    a(f'        <inertial pos="0 0 0" mass="{_f(p.Mw)}" diaginertia="{_v(p.I_C, p.I_C, 2 * p.I_C)}"/>')
+    a(f'        <inertial pos="0 0 0" mass="{_f(_mi(p, "wheel")[0])}" diaginertia="{_v(*_mi(p, "wheel")[1:])}"/>')
     a("        <!-- the contact geom: a knife-edge rim (a very thin ellipsoid) touches where the analytic "
       "model does -->")
     a("        " + _rim_geom(p, o))
@@ -246,13 +247,13 @@ def _bodies_ball(p: Params, o: dict) -> list[str]:
     a('        <body name="carrier">')
     if rotor:
         a('          <joint name="wheel" type="hinge" axis="0 0 -1"/>')
-        a(f'          <inertial pos="0 0 0" mass="{_f(p.Mp - CENTRE_MASS)}" diaginertia="{_v(ci, ci, ci)}"/>')
+        a(f'          <inertial pos="0 0 0" mass="{_f(_mi(p, "carrier")[0] - CENTRE_MASS)}" diaginertia="{_v(ci, ci, ci)}"/>')
         a(f'          <site name="b1_plus" pos="{_f(Lp)} 0 0"/>')
         a(f'          <site name="b1_minus" pos="{_f(-Lp)} 0 0"/>')
         L.extend(_rotor_body(p, o, "          "))
     else:
         a("          <!-- bare disk: nothing on the carrier turns, so it is welded to the wheel -->")
-        a(f'          <inertial pos="0 0 0" mass="{_f(p.Mp - CENTRE_MASS)}" diaginertia="{_v(ci, ci, ci)}"/>')
+        a(f'          <inertial pos="0 0 0" mass="{_f(_mi(p, "carrier")[0] - CENTRE_MASS)}" diaginertia="{_v(ci, ci, ci)}"/>')
         L.extend(_rotor_body(p, o, "          "))
     a("        </body>")
     a("      </body>")
@@ -260,7 +261,7 @@ def _bodies_ball(p: Params, o: dict) -> list[str]:
     return L
 
 
-def robot_xml(params: Params = PAPER, **options) -> str:
+def robot_xml(params: Params = DEFAULTS, **options) -> str:
     """The robot: bodies, joints, actuators, sensors and a keyframe (no floor, no options)."""
     o = _opts(options)
     p = params
@@ -329,7 +330,7 @@ def robot_xml(params: Params = PAPER, **options) -> str:
     return "\n".join(L) + "\n"
 
 
-def scene_xml(params: Params = PAPER, **options) -> str:
+def scene_xml(params: Params = DEFAULTS, **options) -> str:
     """The scene: simulation options, the floor, the rim-floor contact pair, the robot file included."""
     o = _opts(options)
     flags = []
@@ -366,7 +367,7 @@ def scene_xml(params: Params = PAPER, **options) -> str:
     return "\n".join(L) + "\n"
 
 
-def compile_model(params: Params = PAPER, **options):
+def compile_model(params: Params = DEFAULTS, **options):
     """MjModel compiled from the two generated strings (no file is read)."""
     import mujoco
 

@@ -24,7 +24,8 @@ from __future__ import annotations
 import numpy as np
 
 from ....models.gyrover import MODEL_FILE_HEADER as HEADER
-from ....models.gyrover.params import PAPER, Params
+from ....models.gyrover.bodies import mass_and_diagonal as _mi
+from ....models.gyrover.params import DEFAULTS, Params
 
 __all__ = ["urdf", "build_model", "LINKS", "JOINTS"]
 
@@ -63,7 +64,7 @@ def _joint(name: str, kind: str, parent: str, child: str, axis: str, xyz: str = 
             f'  </joint>\n')
 
 
-def urdf(params: Params = PAPER) -> str:
+def urdf(params: Params = DEFAULTS) -> str:
     """The URDF text of the chain for ``params`` (see the module docstring)."""
     p = params
     Rw = _f(p.Rw)
@@ -85,25 +86,25 @@ def urdf(params: Params = PAPER) -> str:
         _link("heading", comment="frame H at P"),
         _joint("lean", "revolute", "heading", "carrier", "1 0 0", rpy=f"{_HALF_PI} 0 0",
                comment="angle -q2 about h1; rpy turns H into the upright B0 (b2 = a_z)"),
-        _link("carrier", _inertial(p.Mp, 0.0, 0.0, 0.0, centre),
+        _link("carrier", _inertial(*_mi(p, "carrier"), centre),
               comment="frame B at P (b1 heading, b2 P to C*, b3 axle); driving unit: point mass Mp at C*"),
         _joint("wheel", "revolute", "carrier", "wheel", "0 0 1", xyz=centre,
                comment="q3: wheel about the axle b3, T2 acts here (reaction on the carrier)"),
-        _link("wheel", _inertial(p.Mw, p.I_C, p.I_C, 2.0 * p.I_C),
+        _link("wheel", _inertial(*_mi(p, "wheel")),
               comment="frame C at C*: thin disk, I_C = Mw Rw^2 / 4 about a diameter"),
         _joint("tilt", "revolute", "carrier", "gimbal", "1 0 0", xyz=centre,
                comment="angle -q7 about b1 (prescribed)"),
         _link("gimbal", comment="frame F at C*, massless"),
         _joint("rotor", "revolute", "gimbal", "rotor", "0 0 1",
                comment="q8 about f3, q8dot = Omega (prescribed)"),
-        _link("rotor", _inertial(p.Mg, p.I_G, p.I_G, 2.0 * p.I_G),
+        _link("rotor", _inertial(*_mi(p, "rotor")),
               comment="frame G at C*: thin rotor, I_G = Mg Rg^2 / 4 (0 for the bare disk)"),
         "</robot>\n",
     ]
     return "".join(out)
 
 
-def build_model(params: Params = PAPER):
+def build_model(params: Params = DEFAULTS):
     """(Pinocchio model, URDF text) of the chain for ``params``, parsed from :func:`urdf`'s
     string, with gravity (0, 0, -g)."""
     import pinocchio as pin

@@ -43,7 +43,8 @@ Floats are written with ``repr`` so the model carries the parameters exactly.
 from __future__ import annotations
 
 from ....models.gyrover import MODEL_FILE_HEADER as HEADER
-from ....models.gyrover.params import PAPER, Params
+from ....models.gyrover.bodies import mass_and_diagonal as _mi
+from ....models.gyrover.params import DEFAULTS, Params
 
 __all__ = ["urdf", "JOINTS", "LINKS", "TINY_MASS", "TINY_INERTIA", "CONTACTS", "DEFAULT_HALF_HEIGHT", "DEFAULT_RIM_OFFSET", "BULLET_MARGIN",
            "mesh_obj"]
@@ -146,7 +147,7 @@ def mesh_obj(params: Params, half_height: float, n: int = 256, radius: float | N
     return "\n".join(lines) + "\n"
 
 
-def urdf(params: Params = PAPER, *, contact: str = "cylinder", half_height: float = DEFAULT_HALF_HEIGHT,
+def urdf(params: Params = DEFAULTS, *, contact: str = "cylinder", half_height: float = DEFAULT_HALF_HEIGHT,
          rim_offset: float = DEFAULT_RIM_OFFSET, mesh_path: str | None = None, floating: bool = False,
          carrier_inertia: float = 0.0, capsules: int = 256) -> str:
     """The URDF text of the chain for ``params`` (see the module docstring).
@@ -193,17 +194,17 @@ def urdf(params: Params = PAPER, *, contact: str = "cylinder", half_height: floa
                    comment="q2: B = B0 turned by -q2 about b1 (B0 = H turned by +90 deg about h1)"),
         ]
     body = [
-        _link("carrier", _inertial(p.Mp, carrier_inertia, carrier_inertia, carrier_inertia),
+        _link("carrier", _inertial(_mi(p, "carrier")[0], carrier_inertia, carrier_inertia, carrier_inertia),
               comment="frame B: the driving unit, point mass Mp at C*"),
         _joint("wheel", "continuous", "carrier", "wheel", "0 0 1", comment="q3 about b3; T2 acts here"),
-        _link("wheel", _inertial(p.Mw, p.I_C, p.I_C, 2.0 * p.I_C),
+        _link("wheel", _inertial(*_mi(p, "wheel")),
               _collision(p, contact, half_height, rim_offset, mesh_path, capsules), comment="frame C: thin disk Mw, I_C, I_C, 2 I_C"),
         _joint("tilt", rotor_kind, "carrier", "gimbal", "-1 0 0",
                comment="q7: F = B turned by -q7 about b1" + (" (fixed: I_G = 0)" if bare else "")),
         _link("gimbal", _tiny(), comment="frame F: massless gimbal"),
         _joint("rotor", rotor_kind, "gimbal", "rotor", "0 0 1",
                comment="q8 about f3, q8dot = Omega" + (" (fixed: I_G = 0)" if bare else "")),
-        _link("rotor", _inertial(p.Mg, p.I_G, p.I_G, 2.0 * p.I_G),
+        _link("rotor", _inertial(*_mi(p, "rotor")),
               comment="frame G: rotor Mg, I_G, I_G, 2 I_G" + (" (point mass: I_G = 0)" if bare else "")),
         "</robot>\n",
     ]
