@@ -20,16 +20,107 @@ __all__ = ["load_scenario", "simulate", "reference", "compare", "description_fil
 from .kane.engine import REFERENCE_SETTINGS  # the settings compare and the test suite judge by
 
 
+# ---------------------------------------------------------------- the boundary: argument checks
+# Every argument is checked here, before any work: a wrong type is a TypeError and a bad value a
+# ValueError, each naming the argument; numpy scalars (np.float32, np.int64, ...) are taken
+# wherever Python numbers are, and become Python numbers before they go further.
+
+def _plain(v):
+    """numpy scalars and arrays (recursively, in dicts, lists and tuples) as Python values."""
+    import numpy as np
+
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return type(v)(_plain(x) for x in v)
+    return v
+
+
+def _real(v, name: str, *, optional: bool = False, positive: bool = True):
+    """A finite real number (numpy scalars included), or None when ``optional``."""
+    import math
+    import numbers
+
+    import numpy as np
+
+    if v is None and optional:
+        return None
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+        raise TypeError(f"{name}: expected a number{' or None' if optional else ''}, got {type(v).__name__}")
+    v = float(v)
+    if not math.isfinite(v) or (positive and not v > 0):
+        raise ValueError(f"{name}: must be a finite{' positive' if positive else ''} number, got {v!r}")
+    return v
+
+
+def _whole(v, name: str, minimum: int = 1) -> int:
+    import numbers
+
+    import numpy as np
+
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral):
+        raise TypeError(f"{name}: expected a whole number, got {type(v).__name__} {v!r}")
+    if int(v) < minimum:
+        raise ValueError(f"{name}: must be at least {minimum}, got {int(v)}")
+    return int(v)
+
+
+def _flag(v, name: str) -> bool:
+    import numpy as np
+
+    if not isinstance(v, (bool, np.bool_)):
+        raise TypeError(f"{name}: expected True or False, got {type(v).__name__}")
+    return bool(v)
+
+
+def _name(v, name: str) -> str:
+    if not isinstance(v, str):
+        raise TypeError(f"{name}: expected an engine name (a string), got {type(v).__name__}")
+    return v
+
+
+def _mapping(v, name: str, what: str) -> dict:
+    if v is None:
+        return {}
+    if not isinstance(v, dict):
+        raise TypeError(f"{name}: expected a dict of {what}, got {type(v).__name__}")
+    return _plain(v)
+
+
+def _out(v, name: str = "out"):
+    import os
+
+    if v is None or isinstance(v, (str, os.PathLike)):
+        return v
+    raise TypeError(f"{name}: expected a folder path (str or os.PathLike) or None, got {type(v).__name__}")
+
+
+def _controller(v):
+    """None, or an object with ``rate_hz`` (ticks per second) and ``__call__(t, state)``."""
+    if v is None:
+        return None
+    if not callable(v) or not hasattr(v, "rate_hz"):
+        raise TypeError(f"controller: expected a controller (an object with rate_hz and __call__(t, x), as "
+                        f"gyrowheel.models.gyrover.control builds), got {type(v).__name__}")
+    _real(v.rate_hz, "controller.rate_hz")
+    return v
+
+
 def load_scenario(scenario, *, duration: float | None = None):
     """A :class:`~gyrowheel.scenarios.Scenario` from a built-in name (``"paper_robot"``), a TOML
     file path, a dict in the TOML layout, or a Scenario; ``duration`` (s) replaces its own.
     ScenarioError (a ValueError, one line naming the field) on bad input."""
     from . import scenarios
 
+    duration = _real(duration, "duration", optional=True)
     if isinstance(scenario, scenarios.Scenario):
         sc = scenario
     elif isinstance(scenario, dict):
-        sc = scenarios.from_dict(scenario, source="dict")
+        sc = scenarios.from_dict(_plain(scenario), source="dict")
     elif isinstance(scenario, (str, Path)):
         sc = scenarios.load(scenario)
     else:
@@ -50,8 +141,12 @@ def simulate(scenario, engine: str = "kane", *, duration: float | None = None, s
     """
     from . import engines
 
-    st = dict(settings or {})
-    st.update(engine_settings)
+    st = _mapping(settings, "settings", "setting -> value")
+    st.update(_plain(engine_settings))
+    engine = _name(engine, "engine")
+    sample = _real(sample, "sample")
+    max_wall_s = _real(max_wall_s, "max_wall_s", optional=True)
+    controller = _controller(controller)
     sc = load_scenario(scenario, duration=duration)
     return engines.simulate(engine, sc, st, sample=sample, max_wall_s=max_wall_s, controller=controller)
 
@@ -77,11 +172,26 @@ def compare(scenario, engines=None, *, duration: float | None = None, sample: fl
     from .harness import capabilities
     from .harness.compare import run_compare, write_compare
 
+    sample = _real(sample, "sample")
+    repeats = _whole(repeats, "repeats")
+    out = _out(out)
+    parents, quiet = _flag(parents, "parents"), _flag(quiet, "quiet")
+    settings = _mapping(settings, "settings", "engine -> {setting: value}")
+    for k, v in settings.items():
+        if not isinstance(k, str) or not isinstance(v, dict):
+            raise TypeError(f"settings[{k!r}]: expected engine name -> dict of settings, got {type(v).__name__}")
+    if engines is not None and not isinstance(engines, str):
+        try:
+            engines = list(engines)
+        except TypeError:
+            raise TypeError(f"engines: expected an engine name or a list of them, got {type(engines).__name__}") from None
+        for i, e in enumerate(engines):
+            _name(e, f"engines[{i}]")
     sc = load_scenario(scenario, duration=duration)
     if engines is None:
         names = capabilities.supporting(sc)
     else:
-        names = [engines] if isinstance(engines, str) else list(engines)
+        names = [engines] if isinstance(engines, str) else engines
         capabilities.preflight(sc, names)
     cmp = run_compare(sc, names, sample=sample, settings=settings, repeats=repeats, quiet=quiet)
     if out is not None:
@@ -97,7 +207,7 @@ def description_files(scenario, engine: str | None = None) -> dict:
     from .harness.descriptions import model_of
 
     sc = load_scenario(scenario)
-    names = engines.names() if engine is None else [engines.spec(engine).name]
+    names = engines.names() if engine is None else [engines.spec(_name(engine, "engine")).name]
     return {path: load_ref(ref)(sc.params) for n in names for path, ref in engines.spec(n).description_files.items()
             if model_of(path) == sc.model}
 

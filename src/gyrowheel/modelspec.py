@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["ModelSpec", "Input", "Event", "Body", "diagonal_inertia", "ROLES", "ScenarioError", "schema_error", "schema_number", "schema_table"]
+__all__ = ["ModelSpec", "Input", "Event", "Body", "diagonal_inertia", "one_line", "ROLES", "ScenarioError", "schema_error", "schema_number", "schema_table"]
 
 # the roles the harness reads by name (metrics err_<role>_max, figures, events); a model maps
 # each role it has to one of its columns (``path``: the two ground-plane coordinates of the
@@ -27,11 +27,27 @@ __all__ = ["ModelSpec", "Input", "Event", "Body", "diagonal_inertia", "ROLES", "
 ROLES = ("lean", "heading", "spin", "path", "lean_rate", "heading_rate", "spin_rate")
 
 
+MAX_MESSAGE = 400  # characters of an error line; a huge value quoted in it is cut in the middle
+
+
+def one_line(msg: str, limit: int = MAX_MESSAGE) -> str:
+    """``msg`` on one line of at most ``limit`` characters (a 2-million-element array quoted in
+    a message keeps its head, which names the field, and its tail)."""
+    msg = " ".join(str(msg).split())
+    if len(msg) <= limit:
+        return msg
+    tail, head = 80, limit - 80 - 40  # 40: room for the marker
+    return f"{msg[:head]} ... [{len(msg) - head - tail} characters cut] ... {msg[-tail:]}"
+
+
 class ScenarioError(ValueError):
     """A malformed or unknown scenario; the message names the file or scenario and the key
-    (raised by gyrowheel.scenarios and by each model's scenario schema)."""
+    (raised by gyrowheel.scenarios and by each model's scenario schema), on one short line."""
 
     __module__ = "gyrowheel.scenarios"  # where users import it from
+
+    def __init__(self, msg="", *args):
+        super().__init__(one_line(msg), *args)
 
 
 def schema_error(where: str, msg: str) -> ScenarioError:

@@ -20,7 +20,12 @@ _FALSE = ("false", "no", "off", "0")
 
 
 class SettingsError(ValueError):
-    """An unknown or invalid setting; the message names it, in one line."""
+    """An unknown or invalid setting; the message names it, in one short line."""
+
+    def __init__(self, msg="", *args):
+        from .modelspec import one_line
+
+        super().__init__(one_line(msg), *args)
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,9 @@ STATE_COLUMNS = ("t",) + LEGACY_STATE[0] + LEGACY_STATE[1]  # the legacy layout 
 MAGIC = "# gyrowheel-trajectory "
 
 
+STOP_REASONS = ("end", "fall", "domain", "error", "budget", "interrupted")  # Stop.reason
+
+
 @dataclass(frozen=True)
 class Stop:
     """Why a run ended: ``end`` (reached the duration), ``fall`` (|q2| reached the scenario's

@@ -13,6 +13,7 @@ version at it (docs/engine_versions.md). :func:`versions_table` sets stored runs
 from __future__ import annotations
 
 import json
+import math
 import time
 import tomllib
 from dataclasses import asdict, dataclass, field
@@ -62,19 +63,78 @@ def case_files(paths=None) -> list[Path]:
     return out
 
 
+CASE_KEYS = ("engine", "scenario", "horizon", "tolerance", "settings", "measured", "stop", "why")
+MAX_HORIZON_S = 3600.0  # a case is a test: an hour of simulated time is far past any suite's
+
+
+def _number(v, where: str, *, positive: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ValueError(f"{where}: expected a finite number, got {v!r}")
+    if positive and not v > 0:
+        raise ValueError(f"{where}: must be positive, got {v!r}")
+    if v < 0:
+        raise ValueError(f"{where}: must not be negative, got {v!r}")
+    return float(v)
+
+
+def _numbers(v, where: str) -> dict:
+    if not isinstance(v, dict):
+        raise ValueError(f"{where}: expected a table of metric = number, got {v!r}")
+    return {str(k): _number(x, f"{where}.{k}") for k, x in v.items()}
+
+
+def check_case(c, where: str) -> dict:
+    """One ``[[case]]`` table validated: every key known and of its type (ValueError naming the
+    file, the case and the key)."""
+    from ..trajectory import STOP_REASONS
+
+    if not isinstance(c, dict):
+        raise ValueError(f"{where}: expected a table ([[case]]), got {c!r}")
+    for k in c:
+        if k not in CASE_KEYS:
+            raise ValueError(f"{where}: unknown key {k!r}; known: {', '.join(CASE_KEYS)}")
+    for key in ("engine", "scenario", "horizon", "tolerance"):
+        if key not in c:
+            raise ValueError(f"{where}: missing {key!r}")
+    for key in ("engine", "scenario", "why", "stop"):
+        if key in c and not (isinstance(c[key], str) and c[key]):
+            raise ValueError(f"{where}.{key}: expected a non-empty string, got {c[key]!r}")
+    horizon = _number(c["horizon"], f"{where}.horizon", positive=True)
+    if horizon > MAX_HORIZON_S:
+        raise ValueError(f"{where}.horizon: at most {MAX_HORIZON_S:g} s, got {horizon!r}")
+    tol = _numbers(c["tolerance"], f"{where}.tolerance")
+    if not tol:
+        raise ValueError(f"{where}.tolerance: empty (a case asserts at least one metric)")
+    measured = _numbers(c.get("measured", {}), f"{where}.measured")
+    settings = c.get("settings", {})
+    if not isinstance(settings, dict) or not all(
+            isinstance(v, (int, float, str, bool)) and not isinstance(v, dict) for v in settings.values()):
+        raise ValueError(f"{where}.settings: expected a table of setting = number or string, got {settings!r}")
+    if "stop" in c and c["stop"] not in STOP_REASONS:
+        raise ValueError(f"{where}.stop: expected one of {', '.join(STOP_REASONS)}, got {c['stop']!r}")
+    return dict(c, horizon=horizon, tolerance=tol, measured=measured, settings=dict(settings))
+
+
 def load_cases(files) -> list[dict]:
-    """Every ``[[case]]`` of the files, each with ``file`` and a unique ``id``."""
+    """Every ``[[case]]`` of the files, validated (:func:`check_case`), each with ``file`` and a
+    unique ``id``."""
     cases, seen = [], {}
     for f in files:
         try:
             doc = tomllib.loads(Path(f).read_text())
         except tomllib.TOMLDecodeError as e:
             raise ValueError(f"{f}: not valid TOML: {e}") from None
-        for i, c in enumerate(doc.get("case", [])):
-            for key in ("engine", "scenario", "horizon", "tolerance"):
-                if key not in c:
-                    raise ValueError(f"{f}: case {i + 1}: missing {key!r}")
-            cid = f"{c['engine']}-{c['scenario']}-{float(c['horizon']):g}s"
+        except (OSError, UnicodeDecodeError) as e:
+            raise ValueError(f"{f}: cannot be read ({e})") from None
+        for k in doc:
+            if k != "case":
+                raise ValueError(f"{f}: unknown top-level key {k!r}; a case file holds [[case]] tables only")
+        raw = doc.get("case", [])
+        if not isinstance(raw, list):
+            raise ValueError(f"{f}: 'case' must be an array of tables ([[case]]), got {raw!r}")
+        for i, c in enumerate(raw):
+            c = check_case(c, f"{f}: case {i + 1}")
+            cid = f"{c['engine']}-{c['scenario']}-{c['horizon']:g}s"
             seen[cid] = seen.get(cid, 0) + 1
             if seen[cid] > 1:
                 cid += f"-{seen[cid]}"

@@ -36,6 +36,11 @@ from .lqr import DESIGN_STATES, Design, design, operating_point
 __all__ = ["ControllerSpec", "parse", "DEFAULT_BRYSON", "TYPES"]
 
 TYPES = ("balance", "heading", "path")
+RATE_HZ = (1.0, 10000.0)  # controller ticks per second: a slow hold to a fast one; the robot's lean mode is ~1-10 Hz
+MAX_DELAY_TICKS = 50  # the design's state grows by two per tick of delay (a 107-state Riccati at 50)
+MAX_SCHEDULE = 20  # gain-scheduled designs, one Riccati solve each (20 at 50 ticks of delay: ~9 s)
+BRYSON_RANGE = (1e-6, 1e6)  # a Bryson maximum (deg, rad/s, N m): its weight 1/max^2 stays in 1e-12..1e12
+
 _KEYS = ("type", "rate_hz", "u3", "lean_deg", "heading_deg", "psi_max_deg", "path", "delay_ticks",
          "schedule_u3", "design_mass_scale", "gains", "bryson", "limits", "noise")
 _ONLY = {"lean_deg": ("balance",), "heading_deg": ("heading",), "path": ("path",),
@@ -135,10 +140,16 @@ def _parse(tab: dict, params, initial) -> ControllerSpec:
     if kind == "path" and "path" not in tab:
         raise _Err("path: missing (a table: type = \"circle\" or \"line\")")
     rate = _pos(tab.get("rate_hz", 200.0), "rate_hz")
+    if not RATE_HZ[0] <= rate <= RATE_HZ[1]:
+        raise _Err(f"rate_hz: must lie in [{RATE_HZ[0]:g}, {RATE_HZ[1]:g}] Hz (a tick is one zero-order hold "
+                   f"period of the design), got {rate!r}")
     u3 = _num(tab.get("u3", initial.u3), "u3")
     delay = tab.get("delay_ticks", 0)
     if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
         raise _Err(f"delay_ticks: expected a whole number >= 0, got {delay!r}")
+    if delay > MAX_DELAY_TICKS:
+        raise _Err(f"delay_ticks: at most {MAX_DELAY_TICKS} (each tick adds two states to the design's "
+                   f"Riccati equation), got {delay!r}")
     scale = _pos(tab.get("design_mass_scale", 1.0), "design_mass_scale")
     sched = tab.get("schedule_u3")
     if sched is None:
@@ -146,6 +157,8 @@ def _parse(tab: dict, params, initial) -> ControllerSpec:
     else:
         if not isinstance(sched, list) or not sched:
             raise _Err(f"schedule_u3: expected a list of wheel rates, got {sched!r}")
+        if len(sched) > MAX_SCHEDULE:
+            raise _Err(f"schedule_u3: at most {MAX_SCHEDULE} wheel rates (one design each), got {len(sched)}")
         sched = sorted(_num(v, f"schedule_u3[{i}]") for i, v in enumerate(sched))
         if len(set(sched)) != len(sched):
             raise _Err("schedule_u3: the wheel rates must differ")
@@ -163,6 +176,9 @@ def _parse(tab: dict, params, initial) -> ControllerSpec:
         if k not in known_b:
             raise _Err(f"bryson.{k}: unknown key; known: {', '.join(known_b)}")
         bry[k] = _pos(v, f"bryson.{k}")
+        if not BRYSON_RANGE[0] <= bry[k] <= BRYSON_RANGE[1]:
+            raise _Err(f"bryson.{k}: must lie in [{BRYSON_RANGE[0]:g}, {BRYSON_RANGE[1]:g}] (weights 1/max^2 beyond "
+                       f"it are not representable next to the others), got {v!r}")
     Q = {n: 1.0 / (math.radians(bry[n + "_deg"]) if n in ("q2", "psi") else bry[n]) ** 2 for n in names}
     R = {"T1eq": 1.0 / bry["T1eq"] ** 2, "T2": 1.0 / bry["T2"] ** 2}
 
