@@ -242,3 +242,51 @@ def test_killed_worker_loses_nothing_and_duplicates_nothing(dask_cluster, tmp_pa
     keys = [tuple(r[k] for k in sweep.TASK_KEY) for r in stored]
     assert len(stored) == len(tasks) == len(set(keys)) == len(rows)
     assert {x["status"] for x in stored} == {"ok"}
+
+
+def test_a_scheduler_address_that_does_not_speak_dask_fails_in_one_line(tmp_path, monkeypatch, capsys):
+    """An HTTP server at --scheduler accepts the connection and never completes Dask's handshake;
+    the sweep said nothing for 420 s. Now: ClusterError within HANDSHAKE_S + 5 s (2 s here),
+    one line naming --scheduler, exit 1, no rows."""
+    import http.server
+
+    from gyrowheel.cli import main
+
+    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+    monkeypatch.setattr(cluster, "HANDSHAKE_S", 2.0)
+    try:
+        t0 = time.monotonic()
+        rc = main(["sweep", "--scenario", "paper_disk", "--grid", "initial.Omega=0,1", "--engines", "kane", "--duration", "0.1",
+                   "--scheduler", f"tcp://127.0.0.1:{srv.server_address[1]}", "--out", str(tmp_path / "o"),
+                   "--no-plots", "--quiet"])
+        took = time.monotonic() - t0
+    finally:
+        srv.shutdown()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 1 and took < 60.0
+    assert any("--scheduler" in line and "handshake" in line for line in err), err
+    assert not (tmp_path / "o" / "sweep.csv").is_file() or len(_csv_rows(tmp_path / "o" / "sweep.csv")) == 0
+
+
+def test_a_cluster_with_no_worker_left_stops_with_a_message(tmp_path, monkeypatch):
+    """A scheduler without any worker (they all died): Dask waits for one forever. run_tasks
+    raises ClusterError once none has been there for NO_WORKER_S (3 s here), and writes no row."""
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    p = _spawn([str(VENV_BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+               tmp_path / "scheduler.log")
+    monkeypatch.setattr(cluster, "NO_WORKER_S", 3.0)
+    try:
+        _wait_port(port)
+        sc = scenarios.load("paper_disk").with_duration(0.1)
+        tasks, _ = sweep.sweep_tasks(sc, [sweep.parse_grid("initial.Omega=0,1")], ["kane"], duration=0.1)
+        out = tmp_path / "rows.csv"
+        t0 = time.monotonic()
+        with pytest.raises(cluster.ClusterError, match="no Dask worker left for 3 s"):
+            cluster.run_tasks(sweep.point_task, tasks, out_csv=out, key=sweep.TASK_KEY, scheduler=addr, batch=1,
+                              quiet=True)
+        assert time.monotonic() - t0 < 60.0
+        assert not out.is_file() or not _csv_rows(out)
+    finally:
+        _stop(p)

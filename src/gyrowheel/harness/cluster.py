@@ -52,6 +52,81 @@ class TaskError(RuntimeError):
     """Some tasks raised; their keys have no rows (a rerun tries them again)."""
 
 
+class ClusterError(OSError):
+    """The cluster cannot run the tasks: no Dask scheduler answers at the address (within
+    HANDSHAKE_S), or no worker has been left for NO_WORKER_S; the rows finished so far are kept."""
+
+
+HANDSHAKE_S = 30.0  # connect and Dask handshake with --scheduler, s
+NO_WORKER_S = 60.0  # how long the sweep waits with tasks left and no worker at all, s
+POLL_S = 2.0  # how often the wait for results looks at the workers, s
+
+
+def connect(scheduler: str, timeout: float | None = None):
+    """A distributed.Client of the scheduler at ``scheduler``, or ClusterError within
+    ``timeout`` + 5 s: something that listens there but does not speak Dask's protocol (an HTTP
+    server) would otherwise hold the handshake for minutes, past the client's own time-out."""
+    import threading
+
+    from distributed import Client
+
+    timeout = HANDSHAKE_S if timeout is None else timeout
+    box = {}
+
+    def attempt():
+        try:
+            box["client"] = Client(scheduler, timeout=timeout)
+        except BaseException as e:  # noqa: BLE001 - handed to the caller's thread
+            box["error"] = e
+
+    th = threading.Thread(target=attempt, name="gyrowheel-connect", daemon=True)
+    th.start()
+    th.join(timeout + 5.0)
+    if th.is_alive():
+        raise ClusterError(f"no Dask scheduler answered within {timeout + 5.0:g} s (something there accepts the "
+                           "connection but does not complete Dask's handshake: is it a Dask scheduler?)")
+    if "error" in box:
+        e = box["error"]
+        if isinstance(e, (OSError, TimeoutError)):
+            raise ClusterError(f"cannot connect: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}") from None
+        raise e
+    return box["client"]
+
+
+def _n_workers(client) -> int:
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # noqa: BLE001 - the scheduler itself went away: no worker either
+        return 0
+
+
+def results(client, futures, *, no_worker_s: float | None = None, poll_s: float = POLL_S):
+    """Yield the futures as they finish, like ``as_completed``, but raise ClusterError when
+    tasks are left and the cluster has had no worker for ``no_worker_s`` (every worker died
+    and none came back: Dask would wait for one forever)."""
+    from distributed import wait
+
+    no_worker_s = NO_WORKER_S if no_worker_s is None else no_worker_s
+    pending = set(futures)
+    since = None
+    while pending:
+        try:
+            done, pending = wait(list(pending), timeout=poll_s, return_when="FIRST_COMPLETED")
+        except TimeoutError:  # distributed.wait raises when nothing finished within the poll
+            done = set()
+        yield from done
+        if done:
+            since = None
+            continue
+        if _n_workers(client) > 0:
+            since = None
+        elif since is None:
+            since = time.monotonic()
+        elif time.monotonic() - since > no_worker_s:
+            raise ClusterError(f"no Dask worker left for {no_worker_s:g} s with {len(pending)} batch(es) not run; "
+                               "the finished rows are kept, start workers and run the same command again")
+
+
 # ---------------------------------------------------------------- cells and the CSV file
 
 def _cell(v) -> str:
@@ -356,7 +431,7 @@ def _execute(fn, tasks, todo, take, *, scheduler, workers, quiet, batch, label, 
             bar.close()
         return
 
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, LocalCluster
 
     cluster = None
     if scheduler is None:
@@ -370,7 +445,7 @@ def _execute(fn, tasks, todo, take, *, scheduler, workers, quiet, batch, label, 
         client = Client(cluster)
         where = f"a local cluster of {n} worker process(es)"
     else:
-        client = Client(scheduler, timeout=30)
+        client = connect(scheduler)
         n = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
         where = f"{scheduler} ({n} worker thread(s))"
     futures = []
@@ -385,7 +460,7 @@ def _execute(fn, tasks, todo, take, *, scheduler, workers, quiet, batch, label, 
         chunk_of = {f.key: ch for f, ch in zip(futures, chunks)}
         done = 0
         try:
-            for fut in as_completed(futures):
+            for fut in results(client, futures):
                 try:
                     res = fut.result()
                 except Exception as e:  # the batch itself was lost (KilledWorker after the retries)
