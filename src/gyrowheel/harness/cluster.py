@@ -201,13 +201,57 @@ def _repair(path: Path) -> None:
         fh.truncate(cut)
 
 
-def read_rows(path, parse: bool = True) -> list[dict]:
-    """The rows of a CSV written by :func:`run_tasks` (values parsed, or the raw cells)."""
+_HEADER_CELL = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
+
+
+class RowsError(ValueError):
+    """A row file (bench.csv, sweep.csv) that cannot be trusted as a whole: not text, or a header
+    that does not name its columns; the message names the file."""
+
+
+def _warn(msg: str) -> None:
+    print(f"gyrowheel: warning: {msg}", file=sys.stderr)
+
+
+def read_rows(path, parse: bool = True, key: tuple | None = None, warn=_warn, damaged: list | None = None
+              ) -> list[dict]:
+    """The rows of a CSV written by :func:`run_tasks` (values parsed, or the raw cells), checked:
+    the file must be UTF-8 text whose header names its columns (identifiers, and every ``key``
+    column), else RowsError naming the file; a row with another number of fields than the
+    header, or with a NUL byte, is damaged: reported through ``warn`` (file and line) and
+    dropped (its line number appended to ``damaged``), never half-trusted."""
     path = Path(path)
     if not path.is_file() or path.stat().st_size == 0:
         return []
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise RowsError(f"{path}: not a UTF-8 text CSV ({e.reason} at byte {e.start}); move it away to start afresh") from None
+    lines = text.splitlines(keepends=True)
+    torn = len(lines) > 1 and not lines[-1].endswith("\n")  # a kill in the middle of a write
+    if torn:
+        warn(f"{path}: line {len(lines)}: torn (no end of line); dropped (its task runs again)")
+        if damaged is not None:
+            damaged.append(len(lines))
+        lines = lines[:-1]
+    head = next(csv.reader(lines[:1]), [])
+    bad = [h for h in head if not _HEADER_CELL.fullmatch(h)]
+    if not head or bad or (key and any(k not in head for k in key)):
+        why = (f"header cell {bad[0]!r} is not a column name" if bad else
+               f"the header does not name {', '.join(k for k in (key or ()) if k not in head)}" if head else "no header")
+        raise RowsError(f"{path}: not a gyrowheel row file ({why}; its first line must be the header); "
+                        "move it away to start afresh")
+    rows = []
+    for n, fields in enumerate(csv.reader(lines[1:]), start=2):
+        if not fields:
+            continue
+        if len(fields) != len(head) or any("\x00" in f for f in fields):
+            what = "a NUL byte" if any("\x00" in f for f in fields) else f"{len(fields)} fields for {len(head)} columns"
+            warn(f"{path}: line {n}: damaged ({what}); dropped (its task runs again)")
+            if damaged is not None:
+                damaged.append(n)
+            continue
+        rows.append(dict(zip(head, fields)))
     if not parse:
         return rows
     return [{k: _value(v) for k, v in r.items()} for r in rows]
@@ -233,7 +277,7 @@ class _RowFile:
         self._rewrite(cell_rows)
 
     def _rewrite(self, rows: list[dict] | None = None) -> None:
-        old = read_rows(self.path, parse=False) if rows is None else rows
+        old = read_rows(self.path, parse=False, warn=lambda _m: None) if rows is None else rows
         buf = io.StringIO()
         w = csv.DictWriter(buf, fieldnames=self.fields, restval="")
         w.writeheader()
@@ -367,13 +411,15 @@ def run_tasks(fn, tasks, *, out_csv, key, scheduler=None, workers=None, quiet=Fa
     path = Path(out_csv) if out_csv is not None else None
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
-    rf = _RowFile(path, key)
     old: dict[tuple, list[dict]] = {}
-    if path is not None:
-        for r in read_rows(path, parse=False):
+    damaged: list = []
+    if path is not None and path.is_file():
+        for r in read_rows(path, parse=False, key=key, damaged=damaged):  # RowsError before anything runs
             old.setdefault(_key_of(r, key), []).append(r)
+    rf = _RowFile(path, key)
+    if path is not None:
         torn = [k for k, rs in old.items() if any(r.get(ROWS_COLUMN) != str(len(rs)) for r in rs)]
-        if torn:  # a task whose rows were cut short by a kill runs again
+        if torn or damaged:  # a task whose rows were cut short by a kill or damaged runs again
             for k in torn:
                 del old[k]
             rf.keep([r for rs in old.values() for r in rs])

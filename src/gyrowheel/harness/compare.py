@@ -180,8 +180,97 @@ def to_doc(cmp: Comparison) -> dict:
             for r in cmp.results
         ],
         "command": cmp.command,
-        "provenance": provenance(("mujoco", "pybullet", "pin", "exudyn")),
+        # the versions of every engine's packages in this comparison (the harness names no engine)
+        "provenance": provenance(tuple(dict.fromkeys(
+            dist for r in cmp.results if r.engine in eng.ENGINES for dist, _ in eng.spec(r.engine).packages))),
     }
+
+
+# ------------------------------------------------------------------- reading compare.json back
+STATUSES = ("ok", "missing", "error")
+TEXT_METRICS = ("stop", "invariant")  # the metrics that are words (metrics.all_metrics); the rest are numbers
+
+
+class ResultsError(ValueError):
+    """A stored result that does not have its schema; the message names the file and the field."""
+
+
+def _need(cond: bool, where: str, msg: str) -> None:
+    if not cond:
+        raise ResultsError(f"{where}: {msg}")
+
+
+def _is_num(v, none: bool = True) -> bool:
+    """A number as stored: int, float, or the strings _jsonable writes for the non-finite ones."""
+    return ((v is None and none) or (isinstance(v, (int, float)) and not isinstance(v, bool))
+            or v in ("nan", "inf", "-inf"))
+
+
+def check_doc(doc, where: str) -> dict:
+    """compare.json as a dict, checked field by field against the schema ``to_doc`` writes (the
+    fields every table, plot, verdict and report reads); ResultsError naming the file and field."""
+    from .. import models
+
+    _need(isinstance(doc, dict), where, f"must be a JSON object (a comparison), got {type(doc).__name__}")
+    for k in ("scenario", "reference", "engines"):
+        _need(k in doc, where, f"missing {k!r} (not a compare.json written by gyrowheel compare)")
+    sc = doc["scenario"]
+    _need(isinstance(sc, dict), where, "'scenario' must be an object")
+    _need(isinstance(sc.get("name"), str) and sc["name"] != "", where, "scenario.name must be a non-empty string")
+    _need(_is_num(sc.get("duration"), none=False) and sc["duration"] > 0, where,
+          "scenario.duration must be a positive number")
+    _need(isinstance(sc.get("description", ""), str), where, "scenario.description must be a string")
+    model = sc.get("model", models.DEFAULT)
+    _need(model in models.MODELS, where, f"scenario.model {model!r} is not a known model ({', '.join(models.MODELS)})")
+    ref = doc["reference"]
+    _need(isinstance(ref, dict), where, "'reference' must be an object")
+    _need(isinstance(ref.get("trajectory"), str), where, "reference.trajectory must be a file name")
+    stop = ref.get("stop")
+    _need(isinstance(stop, dict) and isinstance(stop.get("reason"), str) and _is_num(stop.get("t"), none=False),
+          where, "reference.stop must be an object with a reason (string) and t (number)")
+    for k in ("nutation_hz", "nutation_hz_linearised", "turn_rate"):
+        _need(_is_num(ref.get(k)), where, f"reference.{k} must be a number or null")
+    engines_ = doc["engines"]
+    _need(isinstance(engines_, list), where, "'engines' must be a list")
+    for i, e in enumerate(engines_):
+        at = f"engines[{i}]"
+        _need(isinstance(e, dict), where, f"{at} must be an object")
+        _need(isinstance(e.get("engine"), str) and e["engine"] != "", where, f"{at}.engine must be a non-empty string")
+        _need(e.get("status") in STATUSES, where, f"{at}.status must be one of {', '.join(STATUSES)}, "
+                                                  f"got {e.get('status')!r}")
+        _need(isinstance(e.get("message", ""), (str, type(None))), where, f"{at}.message must be a string")
+        for k in ("settings", "versions", "metrics"):
+            _need(isinstance(e.get(k, {}), dict), where, f"{at}.{k} must be an object")
+        for k, v in e.get("metrics", {}).items():
+            ok = _is_num(v) or isinstance(v, bool) or (k in TEXT_METRICS and isinstance(v, str))
+            _need(ok, where, f"{at}.metrics.{k} must be a number or null" + (" or a string" if k in TEXT_METRICS else "")
+                  + f", got {v!r}"[:80])
+        _need(e.get("trajectory") is None or isinstance(e["trajectory"], str), where,
+              f"{at}.trajectory must be a file name or null")
+        if e["status"] == "ok":
+            _need(isinstance(e.get("trajectory"), str), where, f"{at}: an ok run needs its trajectory file")
+    cmd = doc.get("command")
+    _need(cmd is None or (isinstance(cmd, list) and all(isinstance(c, str) for c in cmd)), where,
+          "'command' must be a list of strings")
+    prov = doc.get("provenance", {})
+    _need(isinstance(prov, dict), where, "'provenance' must be an object")
+    for k in ("machine", "git", "versions"):
+        _need(isinstance(prov.get(k, {}), dict), where, f"provenance.{k} must be an object")
+    return doc
+
+
+def load_doc(path) -> dict:
+    """compare.json read and checked (:func:`check_doc`); ResultsError naming the file."""
+    where = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ResultsError(f"{where}: cannot be read ({e})") from None
+    try:
+        doc = json.loads(text)
+    except ValueError as e:
+        raise ResultsError(f"{where}: not valid JSON ({e})") from None
+    return check_doc(doc, where)
 
 
 # the two tables of markdown_table: accuracy against the reference, then physics and cost
