@@ -1,5 +1,5 @@
-"""The arithmetic of one DOP853 step, compiled: shared by the Kane reference's fully compiled
-integrator (kane/integrator.py) and the Pinocchio engine's Python-driven stepper.
+"""The arithmetic of one DOP853 step, compiled: shared by the fully compiled loop of the models'
+references (dop853_loop.py) and the Pinocchio engine's Python-driven stepper.
 
 The algorithm is SciPy's DOP853 (scipy/integrate/_ivp/rk.py): stages, the 5th/3rd-order error
 norm, and the 7th-order dense output. ``K`` holds the stage derivatives as rows (16 with the
