@@ -103,3 +103,23 @@ def test_numeric_eq19_matches_the_right_hand_side():
     np.testing.assert_allclose(e.udot(q7d, T2), g["xdot"][5:], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(S_matrix(x[0], x[1], sc.params.Rw) @ x[5:8], g["xdot"][:5], rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(e.Gtilde, [sc.params.g * sc.params.M * sc.params.Rw * math.sin(x[1]), 0, 0], rtol=1e-14)
+
+
+@pytest.mark.parametrize("model", ["gyrover", "whipple"])
+def test_the_codegen_command_checks_each_models_generated_file(model, monkeypatch, capsys):
+    """`gyrowheel codegen --check --model M` reads M's ModelSpec.codegen module (it imported a module
+    that had moved). The derivation itself is tested above; here it is replaced by the committed
+    text (exit 0) and by a changed one (exit 1, naming the file)."""
+    import importlib
+
+    from gyrowheel import models
+    from gyrowheel.cli import main
+
+    cg = importlib.import_module(models.get(model).codegen)
+    committed = cg.GENERATED_PATH.read_text()
+    monkeypatch.setattr(cg, "generate_source", lambda: committed)
+    assert main(["codegen", "--check", "--model", model]) == 0
+    assert "matches a fresh derivation" in capsys.readouterr().out
+    monkeypatch.setattr(cg, "generate_source", lambda: committed + "# changed\n")
+    assert main(["codegen", "--check", "--model", model]) == 1
+    assert str(cg.GENERATED_PATH) in capsys.readouterr().out

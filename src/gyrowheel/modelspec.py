@@ -181,6 +181,9 @@ class ModelSpec:
     # "module:function(params) -> tuple[Body]": the bodies every engine builds (masses, inertias,
     # frames, which joints are driven); one place per model, read by the builders and the tests
     bodies: str = ""
+    # the module that prints the derivation into the compiled equations (``gyrowheel codegen``):
+    # generate_source() -> str, write() -> Path, GENERATED_PATH
+    codegen: str = ""
 
     @property
     def state(self) -> tuple:

@@ -105,20 +105,28 @@ def cmd_plot(args) -> int:
 
 
 def cmd_codegen(args) -> int:
-    try:
-        from ..kane import codegen
-    except ModuleNotFoundError as e:
-        raise CLIError(f"codegen needs the derivation's packages ({e.name}): pip install 'gyrowheel[derive]'") from None
-    if args.check:
-        current = codegen.GENERATED_PATH.read_text()
-        fresh = codegen.generate_source()
-        if current != fresh:
-            print(f"{codegen.GENERATED_PATH} differs from a fresh derivation; run `gyrowheel codegen`")
-            return 1
-        print(f"{codegen.GENERATED_PATH} matches a fresh derivation")
-        return 0
-    print(codegen.write())
-    return 0
+    import importlib
+
+    from .. import models
+
+    names = [args.model] if args.model else [m for m in models.names() if models.get(m).codegen]
+    if args.model and not models.get(args.model).codegen:
+        raise CLIError(f"--model {args.model!r}: its equations are not generated (no ModelSpec.codegen)")
+    differ = 0
+    for name in names:
+        try:
+            codegen = importlib.import_module(models.get(name).codegen)
+        except ModuleNotFoundError as e:
+            raise CLIError(f"codegen needs the derivation's packages ({e.name}): pip install 'gyrowheel[derive]'") from None
+        if args.check:
+            if codegen.GENERATED_PATH.read_text() != codegen.generate_source():
+                print(f"{codegen.GENERATED_PATH} differs from a fresh derivation; run `gyrowheel codegen --model {name}`")
+                differ += 1
+            else:
+                print(f"{codegen.GENERATED_PATH} matches a fresh derivation")
+            continue
+        print(codegen.write())
+    return 1 if differ else 0
 
 
 def _is_repo(root: Path) -> bool:
@@ -210,6 +218,7 @@ def cmd_demo(args) -> int:
 
 def add_commands(sub) -> None:
     from .. import engines
+    from .. import models as _models
 
     names = ", ".join(engines.ENGINES)
     p = sub.add_parser("scenarios", help="list the built-in scenarios",
@@ -250,10 +259,12 @@ def add_commands(sub) -> None:
     p.add_argument("--parents", action="store_true", help="create the output folder's missing parents")
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("codegen", help="regenerate the compiled Kane equations from the derivation",
-                       description="Derive the equations with sympy and rewrite gyrowheel/models/gyrover/equations.py "
-                       "(needs the derive extra).")
+    p = sub.add_parser("codegen", help="regenerate each model's compiled equations from its derivation",
+                       description="Derive each model's equations with sympy and rewrite "
+                       "gyrowheel/models/<model>/equations.py (needs the derive extra).")
     p.add_argument("--check", action="store_true", help="only compare; exit 1 if they differ")
+    p.add_argument("--model", choices=sorted(_models.MODELS),
+                   help="one model (default: every model whose equations are generated)")
     p.set_defaults(func=cmd_codegen)
 
     p = sub.add_parser("models", help="write the engines' model files (MJCF, URDF, SDF): the repository's, or a scenario's",

@@ -128,5 +128,6 @@ MODEL = ModelSpec(
     derivation="derivation.md",
     default_scenario="paper_robot",
     bodies="gyrowheel.models.gyrover.bodies:bodies",
+    codegen="gyrowheel.models.gyrover.codegen",
 )
 

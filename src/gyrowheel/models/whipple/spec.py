@@ -123,4 +123,5 @@ MODEL = ModelSpec(
     derivation="README.md",
     default_scenario="whipple_benchmark",
     bodies="gyrowheel.models.whipple.bodies:bodies",
+    codegen="gyrowheel.models.whipple.codegen",
 )
