@@ -16,6 +16,11 @@ _API = {"load_scenario", "simulate", "reference", "compare", "description_files"
         "capabilities", "REFERENCE_SETTINGS"}
 
 
+from ._numba_cache import guard as _guard
+
+_guard()  # numba's caches of a changed compiled source removed (gyrowheel/_numba_cache.py)
+
+
 def _version() -> str:
     from importlib import metadata
 
