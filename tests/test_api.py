@@ -31,6 +31,15 @@ def test_docs_api_examples_run():
     assert r.failed == 0
 
 
+def test_readme_python_examples_run():
+    """README's Python block is doctested: its calls cannot drift from the API (the headline
+    example had the arguments of simulate swapped)."""
+    require_engine("mujoco")
+    r = doctest.testfile(str(ROOT / "README.md"), module_relative=False,
+                         optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert r.attempted >= 5 and r.failed == 0
+
+
 def test_import_is_lazy_and_the_version_is_the_installed_one():
     code = ("import sys, gyrowheel; v = gyrowheel.__version__; "
             "print(v); print(sorted(m for m in sys.modules if m.split('.')[0] in "

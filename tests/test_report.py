@@ -27,20 +27,45 @@ def _doc(engine, scenario, horizon, settings, metrics):
 
 
 def test_verdict_passes_fails_and_says_when_there_is_no_case():
+    """unchanged: against the suite's case (pass, fail, no case at another horizon or settings)."""
     cases = _suite()
-    case = next(c for c in cases if c["engine"] == "kane" and c["scenario"] == "paper_robot")
+    case = next(c for c in cases if c["engine"] == "pinocchio" and c["scenario"] == "paper_robot")
     good = dict(case["measured"])
-    settings = dict(case["settings"], method="dop853")
-    v = vd.judge(_doc("kane", "paper_robot", case["horizon"], settings, good), cases)[0]
-    assert v.outcome == "pass" and len(v.checks) == len(case["tolerance"]) and "integrator" in v.source
+    settings = dict(case["settings"])
+    v = vd.judge(_doc("pinocchio", "paper_robot", case["horizon"], settings, good), cases)[0]
+    assert v.outcome == "pass" and v.unchanged == "yes" and len(v.checks) == len(case["tolerance"])
+    assert "integrator" in v.source
     bad = dict(good, err_q2_max=10 * case["tolerance"]["err_q2_max"])
-    v = vd.judge(_doc("kane", "paper_robot", case["horizon"], settings, bad), cases)[0]
+    v = vd.judge(_doc("pinocchio", "paper_robot", case["horizon"], settings, bad), cases)[0]
     assert v.outcome == "fail" and [c[0] for c in v.checks if not c[3]] == ["err_q2_max"]
-    v = vd.judge(_doc("kane", "paper_robot", 1.0, settings, good), cases)[0]
+    v = vd.judge(_doc("pinocchio", "paper_robot", 1.0, settings, good), cases)[0]
     assert v.outcome == "no case" and "horizon" in v.note
-    v = vd.judge(_doc("kane", "paper_robot", case["horizon"], {"rtol": 1e-6}, good), cases)[0]
+    v = vd.judge(_doc("pinocchio", "paper_robot", case["horizon"], {"rtol": 1e-6}, good), cases)[0]
     assert v.outcome == "no case" and "other settings" in v.note
-    assert "trapezoidal" in vd.ERROR_SOURCE["exudyn"] and "contact" in vd.ERROR_SOURCE["mujoco"]
+    assert "trapezoidal" in vd.error_source("exudyn") and "contact" in vd.error_source("mujoco")
+    assert "gyroscopic terms explicitly" in vd.error_source("drake")  # the README's reading
+
+
+def test_the_accurate_verdict_is_against_the_models_targets_not_the_measurement():
+    """accurate: every error at most the model's physically motivated target (targets.toml),
+    whatever was measured before; a user's target overrides one; the reference is a self-check."""
+    cases = _suite()
+    case = next(c for c in cases if c["engine"] == "pinocchio" and c["scenario"] == "paper_robot")
+    m = dict(case["measured"], err_q2_max=5e-4, err_q1_max=1e-3, err_path_max=1e-4)
+    v = vd.judge(_doc("pinocchio", "paper_robot", case["horizon"], case["settings"], m), cases)[0]
+    assert v.accurate == "yes" and v.unchanged == "no"  # accurate, yet moved far from the measurement
+    assert {k for k, *_ in v.accuracy} >= {"err_lean_max", "err_heading_max", "err_path_max"}
+    assert "targets.toml" in v.target_source and "sensor" in v.target_why
+    v = vd.judge(_doc("pinocchio", "paper_robot", case["horizon"], case["settings"], m), cases,
+                 {"err_lean_max": 1e-4})[0]
+    assert v.accurate == "no" and [k for k, _, _, ok in v.accuracy if ok is False] == ["err_lean_max"]
+    assert "--target err_lean_max=0.0001" in v.target_source
+    # a metric the run does not have (no slip column) is not measured, not failed
+    assert any(k == "slip_max" and ok is None for k, _, _, ok in v.accuracy)
+    kane = next(c for c in cases if c["engine"] == "kane" and c["scenario"] == "paper_robot")
+    v = vd.judge(_doc("kane", "paper_robot", kane["horizon"], dict(kane["settings"], method="dop853"),
+                      dict(kane["measured"])), cases)[0]
+    assert v.accurate == "self-check" and v.unchanged == "self-check" and v.checks  # numbers kept
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +78,8 @@ def report(tmp_path_factory):
     # out here to keep the test short (the overlays the report draws and embeds stay)
     write_compare(run_compare(scenarios.load("paper_disk"), ["kane"], duration=1.0, repeats=1, quiet=True),
                   root / "res" / "a_disk", plots=False)
-    write_compare(run_compare(scenarios.load("paper_robot"), ["kane"], duration=3.0, repeats=1, quiet=True),
+    robot = ["kane"] + (["pinocchio"] if engines.is_available("pinocchio")[0] else [])
+    write_compare(run_compare(scenarios.load("paper_robot"), robot, duration=3.0, repeats=1, quiet=True),
                   root / "res" / "b_robot", plots=False)
     real, real_pf = engines.simulate, rp.model_figures
 
@@ -77,9 +103,15 @@ def test_report_md_opens_with_the_verdict(report):
         "## paper_disk: engines against the reference over 1 s")
     assert heads[-2:] == ["## Appendix A: provenance", "## Appendix B: the derivation"]
     verdict = md.split("## Verdict", 1)[1].split("\n## ", 1)[0]
-    assert re.search(r"\| kane \| paper_robot \| PASS \| err_q2_max [0-9.e-]+ <= 1e-10 ok", verdict)
-    assert "| kane | paper_disk | no case |" in verdict  # 1 s: the suite's disk case is over 3 s
-    assert "trapezoidal rule" in verdict  # the README's reading of the errors
+    # the reference against itself: a self-check with its numbers, never a pass
+    assert re.search(r"\| kane \| paper_robot \| self-check \| err_lean_max [0-9.e-]+ <= 0.00087 ok.*"
+                     r"\| self-check \| err_q2_max [0-9.e-]+ <= 1e-10 ok", verdict)
+    if engines.is_available("pinocchio")[0]:  # a constraint engine: accurate and unchanged
+        assert re.search(r"\| pinocchio \| paper_robot \| YES \| .*\| YES \| err_q2_max", verdict)
+    assert re.search(r"\| kane \| paper_disk \| self-check \| .* \| self-check \| the suite's cases are for "
+                     r"horizons", verdict)  # 1 s: the suite's disk case is over 3 s
+    assert "**Accurate**" in verdict and "**Unchanged**" in verdict
+    assert vd.error_source("kane") in verdict  # each row's cause: the engine's own declaration
     assert "| note |" not in md and "{'" not in md  # no empty note column, no dict reprs
     assert "| kane | rtol | 1e-10 |" in md  # settings as a table
 

@@ -10,15 +10,11 @@ The API (docs/api.md) lives in :mod:`gyrowheel.api` and is imported on first use
 """
 
 __all__ = ["__version__", "load_scenario", "simulate", "reference", "compare", "description_files",
-           "engine_names", "capabilities", "REFERENCE_SETTINGS", "Trajectory", "Scenario"]
+           "engine_names", "capabilities", "REFERENCE_SETTINGS", "Trajectory", "Scenario", "verdicts", "score",
+           "advise", "check", "report", "modes", "sweep"]
 
 _API = {"load_scenario", "simulate", "reference", "compare", "description_files", "model_files", "engine_names",
-        "capabilities", "REFERENCE_SETTINGS"}
-
-
-from ._numba_cache import guard as _guard
-
-_guard()  # numba's caches of a changed compiled source removed (gyrowheel/_numba_cache.py)
+        "capabilities", "REFERENCE_SETTINGS", "verdicts", "score", "advise", "check", "report", "modes", "sweep"}
 
 
 def _version() -> str:

@@ -3,8 +3,9 @@
 numba's ``cache=True`` checks only the source file of the cached function itself. A compiled
 function that calls (or inlines) one from another file keeps its cached machine code when that
 other file changes: edit ``integrate/dop853_loop.py`` or ``models/gyrover/equations.py`` and the
-models' cached ``solve`` and ``rhs`` would run the old code. So, on ``import gyrowheel``, the
-sources of every module that compiles with numba are hashed together (~2 ms); when the hash
+models' cached ``solve`` and ``rhs`` would run the old code. So the
+sources of every module that compiles with numba are hashed together (~2 ms; on the first import of
+gyrowheel.models, which every compiled module lies under or imports first); when the hash
 differs from the stamp beside the caches, every ``*.nbi``/``*.nbc`` of the package is removed
 (the next run compiles afresh, seconds) and the stamp rewritten. A read-only installation, whose
 caches cannot be written either, is left alone. NUMBA_CACHE_DIR elsewhere is not covered.

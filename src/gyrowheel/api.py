@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = ["load_scenario", "simulate", "reference", "compare", "description_files", "engine_names",
-           "capabilities", "REFERENCE_SETTINGS"]
+           "capabilities", "REFERENCE_SETTINGS", "verdicts", "score", "advise", "check", "report", "modes", "sweep"]
 
 from .kane.engine import REFERENCE_SETTINGS  # the settings compare and the test suite judge by
 
@@ -158,7 +158,8 @@ def reference(scenario, *, duration: float | None = None, sample: float = 1e-3):
 
 
 def compare(scenario, engines=None, *, duration: float | None = None, sample: float = 1e-3,
-            settings: dict | None = None, repeats: int = 1, out=None, parents: bool = False, quiet: bool = True):
+            settings: dict | None = None, repeats: int = 1, out=None, parents: bool = False, quiet: bool = True,
+            targets: dict | None = None):
     """Run the reference and each engine on ``scenario``; a
     :class:`~gyrowheel.harness.compare.Comparison` (``.reference``, ``.results``: one
     ``EngineResult`` per engine with ``status``, ``metrics`` and ``traj``).
@@ -166,6 +167,7 @@ def compare(scenario, engines=None, *, duration: float | None = None, sample: fl
     ``engines``: names (default: every engine that supports the scenario's features; one not
     installed comes back with status ``"missing"``). ``settings``: ``{engine: {key: value}}``.
     A named engine that does not support the scenario is refused before any run (EngineError).
+    ``targets``: accuracy targets (metric -> value) over the model's, for ``.verdicts()``.
     ``out``: also write compare.md/.csv/.json, the trajectories and the plots there (its parent
     folder must exist unless ``parents``; gyrowheel.output says what else is refused).
     """
@@ -194,6 +196,7 @@ def compare(scenario, engines=None, *, duration: float | None = None, sample: fl
         names = [engines] if isinstance(engines, str) else engines
         capabilities.preflight(sc, names)
     cmp = run_compare(sc, names, sample=sample, settings=settings, repeats=repeats, quiet=quiet)
+    cmp.targets = _targets(targets)
     if out is not None:
         write_compare(cmp, out, parents=parents)
     return cmp
@@ -227,3 +230,117 @@ def capabilities() -> dict:
     from .harness import capabilities as cap
 
     return cap.table()
+
+
+def _targets(targets) -> dict:
+    """{metric: value} checked (numpy scalars taken); ValueError naming the target."""
+    from .harness.targets import parse_target
+
+    t = _mapping(targets, "targets", "metric -> value")
+    return dict(parse_target(f"{k}={_real(v, f'targets[{k!r}]', positive=False)!r}") for k, v in t.items())
+
+
+def verdicts(result, targets: dict | None = None) -> list:
+    """Both verdicts per engine (docs/verdicts.md) of a comparison: a ``compare()`` result, a
+    compare.json path or its dict. Each Verdict has ``accurate`` (against the model's accuracy
+    targets, ``targets`` over them) and ``unchanged`` (against the tolerance suite)."""
+    from .harness import verdict
+    from .harness.compare import Comparison, check_doc, load_doc
+
+    if isinstance(result, Comparison):
+        return result.verdicts(_targets(targets))
+    if isinstance(result, dict):
+        doc = check_doc(_plain(result), "result")
+    elif isinstance(result, (str, Path)):
+        p = Path(result)
+        doc = load_doc(p / "compare.json" if p.is_dir() else p)
+    else:
+        raise TypeError(f"result: expected a compare() result, a compare.json path or dict, got {type(result).__name__}")
+    return verdict.of_comparison(doc, {**doc.get("targets", {}), **_targets(targets)})
+
+
+def score(data, scenario, *, columns: dict | None = None, targets: dict | None = None, out=None,
+          parents: bool = False):
+    """Score a trajectory from any program against the reference (gyrowheel.harness.score):
+    ``data`` a .csv/.npz/.parquet path, a DataFrame, a dict of arrays or a Trajectory;
+    ``columns`` maps the model's names to the table's. A :class:`~gyrowheel.harness.score.Score`
+    (``.metrics``, ``.missing``, ``.verdict``); ``out``: also write score.json and score.md."""
+    from .harness.score import score as _score
+    from .harness.score import write_score
+
+    cols = _mapping(columns, "columns", "model name -> table column")
+    s = _score(data, scenario, columns=cols, targets=_targets(targets))
+    if _out(out) is not None:
+        write_score(s, out, parents=_flag(parents, "parents"))
+    return s
+
+
+def advise(scenario, targets: dict | None = None, engines=None, *, bench_dir="out/bench", run: bool = False):
+    """Per engine, the cheapest bench settings meeting every accuracy target, or the closest
+    (gyrowheel.harness.advise): ``([Advice], Targets)``."""
+    from .harness.advise import advise as _advise
+
+    if engines is not None:
+        engines = [engines] if isinstance(engines, str) else [_name(e, "engines[]") for e in engines]
+    return _advise(scenario, _targets(targets), engines, bench_dir=_out(bench_dir, "bench_dir"),
+                   run=_flag(run, "run"))
+
+
+def check(cases=None, engines=None, *, targets: dict | None = None, progress=None) -> dict:
+    """The tolerance suite (``gyrowheel check``): every case of ``cases`` (files or folders;
+    default every model's) on the installed ``engines``; the report dict (cases with both
+    verdicts, counts, versions, provenance)."""
+    from .harness import check as _check
+
+    files = _check.case_files([str(c) for c in ([cases] if isinstance(cases, (str, Path)) else cases)]
+                              if cases is not None else None)
+    if engines is not None:
+        engines = [engines] if isinstance(engines, str) else [_name(e, "engines[]") for e in engines]
+    return _check.run_check(files, engines, progress=progress, targets=_targets(targets))
+
+
+def report(results, out, *, parents: bool = False, targets: dict | None = None) -> Path:
+    """report.md and report.html from stored results (``gyrowheel report``); report.md's path."""
+    from .harness.report import write_report
+
+    if _out(results, "results") is None:
+        raise TypeError("results: expected the folder of stored results")
+    return write_report(results, _out(out), parents=_flag(parents, "parents"), targets=_targets(targets))
+
+
+def modes(scenario, key: str, values, *, about: str = "upright", engines=None, out=None, parents: bool = False,
+          quiet: bool = True) -> dict:
+    """The reference's eigenvalues about a steady motion, swept over ``key`` (``gyrowheel
+    modes``): the result dict (rows, boundaries); ``engines``: also fit their modes; ``out``:
+    also write modes.csv/json/png."""
+    import numpy as np
+
+    from .harness.modes import run_modes, write_modes
+
+    sc = load_scenario(scenario)
+    vals = [float(_real(v, "values[]", positive=False)) for v in np.atleast_1d(_plain(values))]
+    if engines is not None:
+        engines = [engines] if isinstance(engines, str) else [_name(e, "engines[]") for e in engines]
+    res = run_modes(sc, about, _name(key, "key"), vals, engines, quiet=_flag(quiet, "quiet"))
+    if _out(out) is not None:
+        write_modes(res, out, parents=_flag(parents, "parents"))
+    return res
+
+
+def sweep(scenario, grid: dict, engines=("kane",), out=None, *, duration: float | None = None,
+          workers: int | None = None, scheduler: str | None = None, parents: bool = False, quiet: bool = True) -> dict:
+    """Every engine at every grid point on Dask (``gyrowheel sweep``): ``grid`` maps a scenario
+    key to its values (``{"initial.u3": [5, 10, 15]}``); rows into ``out``/sweep.csv (resumable)."""
+    from .harness.sweep import run_sweep
+
+    if not isinstance(grid, dict) or not grid:
+        raise TypeError("grid: expected a dict of scenario key -> list of values")
+    axes = [(_name(k, "grid key"), [v if isinstance(v, str) else _real(v, f"grid[{k!r}][]", positive=False)
+                                     for v in _plain(list(vals))]) for k, vals in grid.items()]
+    names = [engines] if isinstance(engines, str) else [_name(e, "engines[]") for e in engines]
+    if _out(out) is None:
+        raise TypeError("out: the sweep's folder is required (its sweep.csv makes it resumable)")
+    sc = load_scenario(scenario)
+    return run_sweep(sc, axes, names, out, duration=_real(duration, "duration", optional=True),
+                     workers=None if workers is None else _whole(workers, "workers", 0), scheduler=scheduler,
+                     parents=_flag(parents, "parents"), quiet=_flag(quiet, "quiet"))

@@ -80,12 +80,19 @@ def _always(_settings) -> bool:
     return False
 
 
+def _none_unused(_settings) -> frozenset:
+    return frozenset()
+
+
 @dataclass(frozen=True)
 class EngineSpec:
     """Everything an engine declares about itself (see the module docstring)."""
 
     name: str
     summary: str  # one line: how it models rolling
+    # where its error against the reference comes from, one or two sentences: the verdicts'
+    # cause column and the README's reading of the numbers both quote it
+    error_source: str = ""
     packages: tuple = ()  # ((pip distribution, import module), ...)
     knob: str = "dt"  # the accuracy setting (bench sweeps it)
     settings: dict = field(default_factory=dict)  # {name: Setting}: the engine's own knobs (step, solver, ...)
@@ -97,6 +104,9 @@ class EngineSpec:
     style: dict = field(default_factory=dict)  # matplotlib: color, linestyle, marker
     sweep: tuple = ()  # bench: ((variant label, fixed settings, knob, knob values), ...)
     shown: tuple = ()  # settings shown in the compare table besides the knob
+    # settings -> the names these settings make inert (Drake's discrete plant uses no integrator):
+    # left out of the tables' settings cells, kept in compare.json
+    unused: Callable[[dict], frozenset] = _none_unused
     free_rotor: Callable[[dict], bool] = _always  # the run leaves the rotor free (T + V is the invariant)
     supports: frozenset = frozenset()  # the models' scenario features (ModelSpec.feature_names) this engine runs
     models: tuple = ("gyrover",)  # the benchmark models this engine builds (gyrowheel.models)

@@ -173,7 +173,10 @@ def invariant_drift(traj: Trajectory, ref: Trajectory | None = None, invariant: 
     reference also ``invariant_err_rel`` = max |I_e(t) - I_r(t)| / |I_r(0)|, meaningful when the
     scenario is not conservative (friction, inputs)."""
     if invariant is None:  # the engine declared which invariant its run keeps (engines.simulate)
-        invariant = traj.meta.get("invariant", "jacobi")
+        invariant = traj.meta.get("invariant") or next(iter(_spec(traj).invariant_names), "jacobi")
+    _ensure_invariants(traj)
+    if ref is not None:
+        _ensure_invariants(ref)
     x = traj[invariant]
     x0 = x[0]
     scale = abs(x0) if x0 != 0 else 1.0
@@ -187,6 +190,22 @@ def invariant_drift(traj: Trajectory, ref: Trajectory | None = None, invariant: 
         rs = abs(r[invariant][0]) or 1.0
         out["invariant_err_rel"] = float(np.max(np.abs(e[invariant] - r[invariant])) / rs)
     return out
+
+
+def _ensure_invariants(traj: Trajectory) -> None:
+    """A trajectory built by hand (Trajectory.from_numpy) lacks the invariant columns the
+    engines' runs carry: computed here from its state with the model's formula, when it carries
+    its scenario; KeyError naming what is missing otherwise."""
+    spec = _spec(traj)
+    need = [k for k in spec.invariant_names if k not in traj.extra]
+    if not need or spec.invariants is None:
+        return
+    sc = _scenario_of(traj)
+    if sc is None:
+        raise KeyError(f"no column {need[0]!r}: the trajectory carries neither its invariants nor its scenario "
+                       "(give scenario= to Trajectory.from_numpy)")
+    for k, v in spec.invariants(sc, traj.t, traj.q, traj.u, None).items():
+        traj.extra.setdefault(k, np.asarray(v, dtype=float))
 
 
 def _scenario_of(traj: Trajectory):

@@ -143,6 +143,45 @@ class Trajectory:
         return df
 
     # CSV ----------------------------------------------------------------------------------
+    @classmethod
+    def from_numpy(cls, array, columns, *, model: str | None = None, scenario=None, engine: str = "user",
+                   meta: dict | None = None) -> "Trajectory":
+        """A Trajectory from an (N, k) array whose columns are named ``columns``: ``t``, every
+        coordinate and speed of ``model`` (gyrowheel.models; default: the scenario's, else the
+        default model), and any extra columns. ``scenario`` (a Scenario) is kept in the metadata,
+        so the metrics can compute the model's invariants (energy, Jacobi integral) for it."""
+        from . import models
+
+        a = np.asarray(array, dtype=float)
+        columns = [str(c) for c in columns]
+        if a.ndim != 2 or a.shape[1] != len(columns):
+            raise ValueError(f"Trajectory.from_numpy: an (N, {len(columns)}) array for {len(columns)} column names, "
+                             f"got shape {a.shape}")
+        if len(set(columns)) != len(columns):
+            raise ValueError("Trajectory.from_numpy: column names repeat")
+        name = model or (getattr(scenario, "model", None)) or models.DEFAULT
+        spec = models.get(name)
+        missing = [c for c in ("t",) + spec.state if c not in columns]
+        if missing:
+            raise ValueError(f"Trajectory.from_numpy: model {name!r} needs the columns t, {', '.join(spec.state)}; "
+                             f"missing: {', '.join(missing)} (gyrowheel.score scores a partial table)")
+        col = {c: a[:, i] for i, c in enumerate(columns)}
+        md = dict(meta or {})
+        md.setdefault("engine", engine)
+        md.setdefault("model", name)
+        md.setdefault("state", {"coordinates": list(spec.coordinates), "speeds": list(spec.speeds)})
+        md.setdefault("stop", {"reason": "end", "t": float(col["t"][-1]) if len(col["t"]) else 0.0})
+        if scenario is not None:
+            md.setdefault("scenario", scenario.to_dict())
+        extra = {c: v for c, v in col.items() if c not in ("t",) + spec.state}
+        return cls(col["t"], np.column_stack([col[c] for c in spec.coordinates]),
+                   np.column_stack([col[c] for c in spec.speeds]), extra, md)
+
+    @classmethod
+    def from_pandas(cls, df, **kwargs) -> "Trajectory":
+        """A Trajectory from a DataFrame whose columns are named as :meth:`from_numpy` needs."""
+        return cls.from_numpy(df.to_numpy(dtype=float), list(df.columns), **kwargs)
+
     def to_csv_text(self) -> str:
         buf = io.StringIO()
         meta = dict(self.meta)

@@ -155,14 +155,18 @@ class CaseResult:
     stop: str = ""
     wall_s: float = 0.0
     file: str = ""
+    # the accurate verdict beside it: "yes", "no", "no target", "self-check" (the reference)
+    accurate: str = ""
+    accuracy: dict = field(default_factory=dict)  # metric -> {"value", "target", "ok"} (ok None: not measured)
 
 
 def _ok(v, tol) -> bool:
     return v is not None and v <= tol  # NaN compares False: a failure
 
 
-def run_case(case: dict, reference) -> CaseResult:
-    """One case; ``reference(scenario_name, horizon)`` returns the cached reference Trajectory."""
+def run_case(case: dict, reference, targets: dict | None = None) -> CaseResult:
+    """One case; ``reference(scenario_name, horizon)`` returns the cached reference Trajectory;
+    ``targets``: the user's accuracy targets over the model's (the accurate verdict)."""
     from .. import engines, metrics, scenarios
 
     r = CaseResult(case["id"], case["engine"], case["scenario"], float(case["horizon"]), "pass", file=case["file"])
@@ -216,6 +220,13 @@ def run_case(case: dict, reference) -> CaseResult:
         problems.append("the file's measurement is missing or already outside the tolerance: " + ", ".join(stale))
     if problems:
         r.status, r.message = "fail", "; ".join(problems)
+    from .targets import targets_for
+    from .verdict import _accuracy
+
+    r.accurate, rows = _accuracy(m, targets_for(sc.model, case["scenario"], targets), sc.model)
+    r.accuracy = {k: {"value": v, "target": t, "ok": ok} for k, v, t, ok in rows}
+    if engines.spec(case["engine"]).reference:
+        r.accurate = "self-check"
     return r
 
 
@@ -237,7 +248,7 @@ def installed_versions(names) -> dict:
     return out
 
 
-def run_check(files=None, engine_names=None, progress=None) -> dict:
+def run_check(files=None, engine_names=None, progress=None, targets: dict | None = None) -> dict:
     """Run every case (of ``engine_names``, default all) and return the report: ``versions``,
     ``cases`` (CaseResult dicts), ``counts``, ``provenance``."""
     from .. import engines
@@ -263,12 +274,13 @@ def run_check(files=None, engine_names=None, progress=None) -> dict:
 
     results = []
     for i, c in enumerate(cases):
-        res = run_case(c, reference)
+        res = run_case(c, reference, targets)
         results.append(res)
         if progress:
             progress(f"[{i + 1}/{len(cases)}] {case_line(res)}")
     names = list(dict.fromkeys(c["engine"] for c in cases))
     counts = {s: sum(r.status == s for r in results) for s in ("pass", "fail", "error", "missing")}
+    counts["accurate"] = {a: sum(r.accurate == a for r in results) for a in ("yes", "no", "no target", "self-check")}
     dists = tuple(d for n in names if n in engines.ENGINES for d, _ in engines.spec(n).packages)
     return {"kind": "gyrowheel-check", "files": [str(f) for f in files], "versions": installed_versions(names),
             "cases": [asdict(r) for r in results], "counts": counts, "provenance": provenance(dists)}
@@ -291,13 +303,20 @@ def case_line(r) -> str:
     vals = ", ".join(f"{k} {_g(v['value'])} {'<=' if v['ok'] else '>'} {v['tolerance']:.3g}"
                      for k, v in d["values"].items())
     tail = f"  ({d['message']})" if d["status"] == "fail" else ""
-    return f"{head}  {vals}{tail}"
+    acc = d.get("accurate", "")
+    if acc in ("yes", "no"):
+        miss = [f"{k} {_g(v['value'])} > {v['target']:.3g}" for k, v in d.get("accuracy", {}).items() if v["ok"] is False]
+        acc = "accurate" if acc == "yes" else "NOT accurate: " + ", ".join(miss)
+    return f"{head}  {vals}{tail}" + (f"  | {acc}" if acc else "")
 
 
 def summary_line(report: dict) -> str:
     c = report["counts"]
-    return (f"{c['pass']} passed, {c['fail']} failed, {c['error']} errors, {c['missing']} not installed "
-            f"({len(report['cases'])} cases from {len(report['files'])} file(s))")
+    a = c.get("accurate", {})
+    acc = (f"; accurate against the targets: {a.get('yes', 0)} yes, {a.get('no', 0)} no, "
+           f"{a.get('no target', 0)} without a target, {a.get('self-check', 0)} self-check(s)") if a else ""
+    return (f"unchanged: {c['pass']} passed, {c['fail']} failed, {c['error']} errors, {c['missing']} not installed "
+            f"({len(report['cases'])} cases from {len(report['files'])} file(s)){acc}")
 
 
 def versions_table(reports: list, engine: str) -> str:

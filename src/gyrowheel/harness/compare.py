@@ -64,16 +64,34 @@ class Comparison:
     results: list
     linear_nutation_hz: float
     command: list = field(default_factory=list)
+    targets: dict = field(default_factory=dict)  # the user's accuracy targets over the model's
+
+    def verdicts(self, targets: dict | None = None):
+        """Both verdicts per engine (gyrowheel.harness.verdict): accurate against the model's
+        targets (``targets`` or this comparison's override some), unchanged against the suite."""
+        from . import verdict
+
+        return verdict.of_comparison(to_doc(self, provenance_too=False), {**self.targets, **(targets or {})})
 
 
 def settings_summary(engine: str, settings: dict) -> str:
     """The settings a reader needs to tell runs apart: the engine's knob and what it declares shown."""
     try:
         sp = eng.spec(engine)
-        keys = [k for k in (sp.knob,) + tuple(sp.shown) if k in settings]
+        inert = sp.unused(settings)
+        keys = [k for k in (sp.knob,) + tuple(sp.shown) if k in settings and k not in inert]
     except ValueError:  # stored results of an engine this build does not have
         keys = [k for k in ("dt", "rtol") if k in settings]
     return " ".join(f"{k}={settings[k]}" for k in keys if settings[k] is not None)
+
+
+def used_settings(engine: str, settings: dict) -> dict:
+    """The settings the run's configuration reads (EngineSpec.unused left out)."""
+    try:
+        inert = eng.spec(engine).unused(settings)
+    except ValueError:
+        inert = frozenset()
+    return {k: v for k, v in settings.items() if k not in inert}
 
 
 def _log(msg: str, quiet: bool) -> None:
@@ -161,9 +179,9 @@ def ref_spec(ref):
     return models.get(ref.meta.get("model") or models.DEFAULT)
 
 
-def to_doc(cmp: Comparison) -> dict:
+def to_doc(cmp: Comparison, provenance_too: bool = True) -> dict:
     """The stored form of a comparison (compare.json), from which every table and plot is made."""
-    return {
+    doc = {
         "kind": "gyrowheel-compare",
         "scenario": cmp.scenario.to_dict(),
         "reference": {"engine": "kane", "settings": cmp.reference.meta["settings"],
@@ -180,10 +198,12 @@ def to_doc(cmp: Comparison) -> dict:
             for r in cmp.results
         ],
         "command": cmp.command,
-        # the versions of every engine's packages in this comparison (the harness names no engine)
-        "provenance": provenance(tuple(dict.fromkeys(
-            dist for r in cmp.results if r.engine in eng.ENGINES for dist, _ in eng.spec(r.engine).packages))),
+        "targets": dict(cmp.targets),
     }
+    if provenance_too:  # the versions of every engine's packages in this comparison (no engine named here)
+        doc["provenance"] = provenance(tuple(dict.fromkeys(
+            dist for r in cmp.results if r.engine in eng.ENGINES for dist, _ in eng.spec(r.engine).packages)))
+    return doc
 
 
 # ------------------------------------------------------------------- reading compare.json back
@@ -252,6 +272,9 @@ def check_doc(doc, where: str) -> dict:
     cmd = doc.get("command")
     _need(cmd is None or (isinstance(cmd, list) and all(isinstance(c, str) for c in cmd)), where,
           "'command' must be a list of strings")
+    tg = doc.get("targets", {})
+    _need(isinstance(tg, dict) and all(_is_num(v, none=False) for v in tg.values()), where,
+          "'targets' must be an object of metric = number")
     prov = doc.get("provenance", {})
     _need(isinstance(prov, dict), where, "'provenance' must be an object")
     for k in ("machine", "git", "versions"):
@@ -398,13 +421,15 @@ def write_compare(cmp: Comparison, out_dir, plots: bool = True, parents: bool = 
         head = ["engine", "status", "settings"] + [k for k, _, _ in TABLE_COLUMNS]
         lines = [",".join(head)]
         for r in cmp.results:
-            vals = [r.engine, r.status, _csv_cell(json.dumps(r.settings, sort_keys=True))]
+            vals = [r.engine, r.status, _csv_cell(json.dumps(used_settings(r.engine, r.settings), sort_keys=True))]
             vals += ["" if not isinstance(mx.get_metric(r.metrics, k, cmp.scenario.model, None), (int, float))
                      else repr(float(mx.get_metric(r.metrics, k, cmp.scenario.model))) for k, _, _ in TABLE_COLUMNS]
             lines.append(",".join(vals))
         write_atomic(out / "compare.csv", "\n".join(lines) + "\n")
+        from . import verdict
+
         md = (f"# {cmp.scenario.name}: engines against the Kane reference over {cmp.scenario.duration:g} s\n\n"
-              + markdown_table(doc))
+              + markdown_table(doc) + "\n## Verdicts\n\n" + verdict.markdown(verdict.of_comparison(doc, cmp.targets)))
         md += closed_loop.compare_section(cmp.reference, {r.engine: r.traj for r in cmp.results if r.traj is not None},
                                           out / "plots", cmp.scenario.name) if plots else ""
         write_atomic(out / "compare.md", md)

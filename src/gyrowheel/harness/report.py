@@ -109,34 +109,47 @@ def _suite_name(f: Path) -> str:
     return "/".join(parts[parts.index("models"):]) if "models" in parts else Path(f).name
 
 
-def _verdict_blocks(docs) -> tuple[list, list]:
+def _verdict_blocks(docs, targets: dict | None = None) -> tuple[list, list]:
     files = vd.suite_files()
     cases = vd.load_suite(files) if files else []
     verdicts = []
-    for doc in docs:
-        verdicts += vd.judge(doc, cases)
+    for doc in docs:  # the comparison's own targets (compare --target), then the report's
+        verdicts += vd.judge(doc, cases, {**doc.get("targets", {}), **(targets or {})})
     bl = [("h", 2, "Verdict")]
     if not files:
         bl.append(("p", "The tolerance suite (gyrowheel/models/<model>/cases/cross_validation*.toml) was not "
-                        "found in this installation: no run is judged."))
-    n = {o: sum(v.outcome == o for v in verdicts) for o in ("pass", "fail", "no case", "not run")}
-    bl.append(("p", f"{n['pass']} pass, {n['fail']} fail, {n['no case']} without a tolerance in the suite, "
-                    f"{n['not run']} not run, of {len(verdicts)} engine runs, judged against "
-                    + (", ".join(f"`{_suite_name(f)}`" for f in files) or "no suite")
-                    + " (a run passes when every metric of its case is at most the tolerance; the tolerances "
-                      "come from measured convergence studies, each case says why)."))
+                        "found in this installation: no run is judged unchanged."))
+    n = vd.summary_counts(verdicts)
+    a, u = n["accurate"], n["unchanged"]
+    selfc = a.get("self-check", 0)
+    bl.append(("p", f"**Accurate** (every error at most the model's accuracy target): {a.get('yes', 0)} yes, "
+                    f"{a.get('no', 0)} no, {a.get('no target', 0)} without a target, {a.get('not run', 0)} not run. "
+                    f"**Unchanged** (every metric within the tolerance of its recorded measurement): "
+                    f"{u.get('yes', 0)} yes, {u.get('no', 0)} no, {u.get('no case', 0)} without a case, "
+                    f"{u.get('not run', 0)} not run. Of {len(verdicts) - selfc} engine runs"
+                    + (f", besides {selfc} self-check(s) of the reference against itself" if selfc else "") + "."))
+    bl.append(("p", "The two answer different questions. *Accurate* compares the error with a physically "
+                    "motivated target (the model's targets.toml: what the real system's sensors would resolve, "
+                    "e.g. lean 0.05 deg, heading 0.2 deg, path 1 mm, slip 1 mm/s over 3 s for the robot; "
+                    "`--target KEY=VALUE` overrides one). *Unchanged* compares it with the suite's tolerance, "
+                    "a few times the recorded measurement (" + (", ".join(f"`{_suite_name(f)}`" for f in files)
+                                                                  or "no suite") + "): it says that nothing "
+                    "moved since the measurement, not that the engine is accurate."))
     rows = []
     for v in verdicts:
+        acc = "; ".join(f"{k} {_fmt(m)} <= {_fmt(t)} {'ok' if ok else 'MISSES'}" if ok is not None
+                        else f"{k} not measured" for k, m, t, ok in v.accuracy)
         checks = "; ".join(f"{k} {_fmt(m)} <= {_fmt(t)} {'ok' if ok else 'FAILS'}" if k != "stop"
                            else f"stop {m} (expected {t}) {'ok' if ok else 'FAILS'}" for k, m, t, ok in v.checks)
-        rows.append([v.engine, v.scenario, v.outcome.upper() if v.outcome in ("pass", "fail") else v.outcome,
-                     checks or v.note, v.source])
-    bl.append(("table", ["engine", "scenario", "verdict", "measured <= tolerance", "where its error comes from"], rows))
-    bl.append(("p", "Reading: the constraint engines (Kane at its defaults, Pinocchio) agree with the reference "
-                    "to the integrator's tolerance; Exudyn's error is its trapezoidal rule's, O(h^2); MuJoCo's and "
-                    "PyBullet's are their contact models' (first order in the contact time constant; PyBullet "
-                    "has a floor from its explicit gyroscopic terms and collision margin)."))
+        rows.append([v.engine, v.scenario, _word(v.accurate), acc or v.target_source or "-",
+                     _word(v.unchanged), checks or v.note, v.source])
+    bl.append(("table", ["engine", "scenario", "accurate", "error <= target", "unchanged",
+                         "measured <= tolerance", "where its error comes from"], rows))
     return bl, verdicts
+
+
+def _word(outcome: str) -> str:
+    return outcome.upper() if outcome in ("yes", "no") else outcome
 
 
 def _settings_blocks(doc) -> list:
@@ -151,8 +164,9 @@ def _settings_blocks(doc) -> list:
     return bl
 
 
-def build_report(results_dir, out_dir) -> tuple[list, list, list]:
-    """(blocks, appendix blocks, verdicts): the whole report, plots written under out_dir/figures."""
+def build_report(results_dir, out_dir, targets: dict | None = None) -> tuple[list, list, list]:
+    """(blocks, appendix blocks, verdicts): the whole report, plots written under out_dir/figures;
+    ``targets``: the user's accuracy targets over the models' (metric -> value)."""
     compares, benches, singles = find_results(results_dir)
     if not (compares or benches or singles or _stored_docs(Path(results_dir), "sweep")
             or _stored_docs(Path(results_dir), "modes")):
@@ -165,7 +179,7 @@ def build_report(results_dir, out_dir) -> tuple[list, list, list]:
     blocks = [("h", 1, "gyrowheel validation report"),
               ("p", "Every engine against the analytic Kane reference (rtol = atol = 1e-12) on the Gyrover-type "
                     "one-wheel robot. Generated by `gyrowheel report` from stored results, without simulating.")]
-    vb, verdicts = _verdict_blocks([d for d, _ in loaded])
+    vb, verdicts = _verdict_blocks([d for d, _ in loaded], targets)
     blocks += vb
     appendix = [("h", 2, "Appendix A: provenance")]
     used = set()
@@ -398,14 +412,15 @@ def render_markdown(blocks) -> str:
     return "\n".join(md) + "\n"
 
 
-def write_report(results_dir, out_dir, parents: bool = True) -> Path:
-    """report.md and report.html (self-contained) under out_dir; returns report.md's path."""
+def write_report(results_dir, out_dir, parents: bool = True, targets: dict | None = None) -> Path:
+    """report.md and report.html (self-contained) under out_dir; returns report.md's path;
+    ``targets``: the user's accuracy targets (metric -> value) over the models'."""
     from .report_html import render_html
 
     with OutputDir(out_dir, parents=parents) as od:
         out = od.root
         od.forget("report.md")
-        blocks, appendix, verdicts = build_report(results_dir, out)
+        blocks, appendix, verdicts = build_report(results_dir, out, targets)
         md = render_markdown(blocks + appendix)
         html = render_html(blocks, appendix, out)
         od.remove_stale("figures")

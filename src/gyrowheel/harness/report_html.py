@@ -58,14 +58,14 @@ def _inline(s: str) -> str:
     return re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", s)
 
 
-def _table(head, rows, verdict_col: int | None = None) -> str:
+def _table(head, rows, verdict_col=None) -> str:
     out = ["<table><tr>" + "".join(f"<th>{_inline(str(x))}</th>" for x in head) + "</tr>"]
     for r in rows:
         cells = []
         for i, x in enumerate(r):
             cls = ""
-            if i == verdict_col:
-                cls = {"PASS": "pass", "FAIL": "fail"}.get(str(x), "nocase")
+            if verdict_col is not None and i in (verdict_col if isinstance(verdict_col, (set, tuple)) else {verdict_col}):
+                cls = {"PASS": "pass", "FAIL": "fail", "YES": "pass", "NO": "fail"}.get(str(x), "nocase")
             cells.append(f'<td class="{cls}">{_inline(str(x))}</td>' if cls else f"<td>{_inline(str(x))}</td>")
         out.append("<tr>" + "".join(cells) + "</tr>")
     return "\n".join(out) + "</table>"
@@ -219,7 +219,7 @@ def _render(blocks, out: Path) -> str:
         elif kind == "md":
             parts.append(_md(b[1]))
         elif kind == "table":
-            vc = b[1].index("verdict") if "verdict" in b[1] else None
+            vc = {i for i, h in enumerate(b[1]) if h in ("verdict", "accurate", "unchanged")} or None
             parts.append(_table(b[1], b[2], vc))
         elif kind == "img":
             p = out / b[1]

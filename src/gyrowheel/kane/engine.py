@@ -46,6 +46,7 @@ def _models() -> tuple:
 
 ENGINE = EngineSpec(
     name="kane",
+    error_source="The reference's own equations at its default rtol 1e-10: it agrees with the rtol 1e-12 reference to the integrator's tolerance (a self-check, not a verdict on another engine).",
     summary="nonholonomic constraints, Kane's method (the reference)",
     packages=(("numba", "numba"),),
     knob="rtol",

@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import importlib
 
+from .._numba_cache import guard as _guard
+
+_guard()  # numba's caches of a changed compiled source removed (gyrowheel/_numba_cache.py), before any loads
+
 __all__ = ["MODELS", "DEFAULT", "get", "names"]
 
 # name -> the module that exposes MODEL (one line per model)

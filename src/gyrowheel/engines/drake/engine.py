@@ -128,8 +128,16 @@ ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
 GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
 
 
+def _unused(settings: dict) -> frozenset:
+    """The settings the chosen plant does not read."""
+    if settings.get("plant") == "continuous":
+        return frozenset({"dt", "approximation", "relaxation_time", "near_rigid_threshold"})
+    return frozenset({"integrator", "accuracy", "max_step"})
+
+
 ENGINE = EngineSpec(
     name="drake",
+    error_source='The discrete plant treats the gyroscopic terms explicitly (the 19 Hz nutation grows at w^2 dt / 2 per second: large at dt 1 ms, small only near 25 us); the continuous plant is limited by its regularized friction (the wheel creeps in proportion to the stiction tolerance).',
     summary="frictional contact of a knife-edge rim in Drake's MultibodyPlant (discrete SAP or continuous)",
     packages=(("drake", "pydrake"),),
     knob="dt",
@@ -142,6 +150,7 @@ ENGINE = EngineSpec(
            ("tamsi", {"approximation": "tamsi"}, "dt", (1e-3, 5e-4, 2.5e-4, 1e-4)),
            ("continuous radau3", {"plant": "continuous", "integrator": "radau3"}, "accuracy", (1e-2, 1e-3, 1e-4))),
     shown=("plant", "approximation", "integrator"),
+    unused=_unused,
     supports=frozenset({"inputs.T1eq", "inputs.T2"}),
     description_files={"models/gyrover/sdf/gyrowheel_drake.sdf": "gyrowheel.engines.drake.gyrover.build:robot_sdf"},
     mapping_roundtrip={"gyrover": "gyrowheel.engines.drake.gyrover.mapping:roundtrip_error"},

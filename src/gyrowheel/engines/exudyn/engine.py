@@ -75,6 +75,7 @@ GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
 
 ENGINE = EngineSpec(
     name="exudyn",
+    error_source="Exact rolling constraints (ObjectJointRollingDisc); its error is its trapezoidal rule's, O(h^2) (the same rule on the Kane equations gives the same numbers).",
     summary="kinematic tree in minimal coordinates on an ObjectJointRollingDisc (velocity-level rolling "
             "constraint), implicit trapezoidal rule at index 2",
     packages=(("exudyn", "exudyn"),),

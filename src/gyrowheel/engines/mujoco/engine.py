@@ -171,6 +171,7 @@ GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
 
 ENGINE = EngineSpec(
     name="mujoco",
+    error_source="Its contact model's: frictional contact on a knife-edge rim, first order in the contact time constant, not its integrator's.",
     summary="soft frictional contact of a knife-edge rim (rolling comes from friction, not a constraint)",
     packages=(("mujoco", "mujoco"),),
     knob="dt",

@@ -42,6 +42,7 @@ GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
 
 ENGINE = EngineSpec(
     name="pinocchio",
+    error_source="A constraint engine (Lagrange + the paper's projection): it agrees with the reference to the integrator's tolerance.",
     summary="minimal-coordinate chain (Pinocchio crba/rnea), rolling imposed by projection onto u",
     packages=(("pin", "pinocchio"),),
     knob="rtol",

@@ -144,6 +144,7 @@ GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
 
 ENGINE = EngineSpec(
     name="pybullet",
+    error_source="Its contact model's: frictional contact with a 1 mm collision margin, first order in the contact time constant, with a floor from its explicit gyroscopic terms and the margin.",
     summary="contact: a thin cylinder on a plane, Bullet's velocity-level LCP with friction (no constraint)",
     packages=(("pybullet", "pybullet"),),
     knob="dt",
