@@ -117,10 +117,19 @@ def test_fall_stops_at_the_event_with_the_shared_message(spec):
 def test_mapping_round_trip(spec):
     if not spec.mapping_roundtrip:
         pytest.skip("the reference's state is the paper's")
-    f = load_ref(spec.mapping_roundtrip["gyrover"])
-    for name in ("paper_robot", "paper_disk"):
-        err = f(scenarios.load(name))
-        assert err <= 1e-12, (name, err)
+    from gyrowheel import models
+
+    for model in spec.models:  # every model the engine builds: its built-ins, each mapped and back
+        f = load_ref(spec.mapping_roundtrip[model])
+        names = scenarios.builtin_names(model)
+        assert names
+        for name in names:
+            sc = scenarios.load(name)
+            if getattr(sc, "controller", None) is not None:
+                continue  # the closed-loop scenarios start from the open-loop ones' states
+            err = f(sc)
+            assert err <= 1e-12, (model, name, err)
+        assert models.get(model)
 
 
 class Replay:
@@ -160,6 +169,10 @@ def _scenarios_of(model):
 
     sc = scenarios.load(models.get(model).default_scenario)
     out = [sc]
+    if model == "whipple":  # an uneven bicycle: every mass and inertia off its benchmark value
+        out.append(dataclasses.replace(sc, params=sc.params.replace(
+            mR=2.5, IRxx=0.08, IRyy=0.15, mB=70.0, IBxx=8.0, IByy=10.0, IBzz=2.5, IBxz=-2.0, mH=5.0,
+            IHxx=0.06, IHyy=0.07, IHzz=0.01, IHxz=-0.005, mF=3.5, IFxx=0.09, IFyy=0.17)))
     if model == "gyrover":
         out.append(dataclasses.replace(sc, params=sc.params.replace(Mw=1.7, Mp=3.1, Mg=2.9, Rw=0.21, Rg=0.07)))
         out.append(scenarios.load("paper_disk"))
