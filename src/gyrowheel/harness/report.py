@@ -164,9 +164,11 @@ def _settings_blocks(doc) -> list:
     return bl
 
 
-def build_report(results_dir, out_dir, targets: dict | None = None) -> tuple[list, list, list]:
+def build_report(results_dir, out_dir, targets: dict | None = None, progress=None) -> tuple[list, list, list]:
     """(blocks, appendix blocks, verdicts): the whole report, plots written under out_dir/figures;
-    ``targets``: the user's accuracy targets over the models' (metric -> value)."""
+    ``targets``: the user's accuracy targets over the models' (metric -> value); ``progress``:
+    called with one line per step (each comparison's figures take seconds)."""
+    say = progress or (lambda _line: None)
     compares, benches, singles = find_results(results_dir)
     if not (compares or benches or singles or _stored_docs(Path(results_dir), "sweep")
             or _stored_docs(Path(results_dir), "modes")):
@@ -183,7 +185,9 @@ def build_report(results_dir, out_dir, targets: dict | None = None) -> tuple[lis
     blocks += vb
     appendix = [("h", 2, "Appendix A: provenance")]
     used = set()
-    for doc, cj in loaded:
+    for i, (doc, cj) in enumerate(loaded):
+        say(f"report: [{i + 1}/{len(loaded)}] {doc['scenario']['name']} ({_rel(cj.parent, Path(results_dir))}): "
+            f"tables and figures of {len(doc['engines'])} engine(s)")
         base = cj.parent
         sc = doc["scenario"]
         tag = safe_stem(sc["name"])  # a folder name from data: a safe stem, never a path
@@ -216,6 +220,7 @@ def build_report(results_dir, out_dir, targets: dict | None = None) -> tuple[lis
                      ("p", "command: `" + " ".join(doc.get("command") or ["?"]) + "`")]
 
     for bc in benches:
+        say(f"report: bench {_rel(bc, Path(results_dir))}")
         rec_all = bn.wide(bn.load_rows(bc))
         parts = bn.split_by_horizon(rec_all)
         blocks += [("h", 2, "Work-precision benchmark"),
@@ -243,6 +248,7 @@ def build_report(results_dir, out_dir, targets: dict | None = None) -> tuple[lis
             appendix += [("h", 3, f"bench ({_rel(bc, Path(results_dir))}), latest run"),
                          ("table", ["item", "value"], _provenance_rows(last))]
 
+    say("report: modes and atlas results")
     blocks += _atlas_blocks(Path(results_dir), figs, out)
 
     if singles:
@@ -412,7 +418,7 @@ def render_markdown(blocks) -> str:
     return "\n".join(md) + "\n"
 
 
-def write_report(results_dir, out_dir, parents: bool = True, targets: dict | None = None) -> Path:
+def write_report(results_dir, out_dir, parents: bool = True, targets: dict | None = None, progress=None) -> Path:
     """report.md and report.html (self-contained) under out_dir; returns report.md's path;
     ``targets``: the user's accuracy targets (metric -> value) over the models'."""
     from .report_html import render_html
@@ -420,7 +426,7 @@ def write_report(results_dir, out_dir, parents: bool = True, targets: dict | Non
     with OutputDir(out_dir, parents=parents) as od:
         out = od.root
         od.forget("report.md")
-        blocks, appendix, verdicts = build_report(results_dir, out, targets)
+        blocks, appendix, verdicts = build_report(results_dir, out, targets, progress)
         md = render_markdown(blocks + appendix)
         html = render_html(blocks, appendix, out)
         od.remove_stale("figures")
