@@ -265,14 +265,17 @@ class PinocchioStepper:
                 R[i], xC[i], vC[i], wC[i], E[i] = np.eye(3), np.nan, np.nan, np.nan, np.nan
                 continue
             q, v = self.dyn.state(float(t[i]), Y[i])
-            pin.forwardKinematics(model, data, q, v)
+            # the kinetic energy runs the first-order forward kinematics (oMi and v of every joint),
+            # which the potential energy and the wheel's velocity then read: three calls, not four
+            # (the same numbers bit for bit; issue 22)
+            kin_e = pin.computeKineticEnergy(model, data, q, v)
+            E[i] = kin_e + pin.computePotentialEnergy(model, data)
             M = data.oMi[wid]
             R[i] = M.rotation
             xC[i] = M.translation
             vel = pin.getVelocity(model, data, wid, LWA)
             vC[i] = vel.linear
             wC[i] = vel.angular
-            E[i] = pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q)
         cs = kin.contact_slip(R, xC, vC, wC, self.scenario.params.Rw)
         return {"constraint_residual": np.linalg.norm(cs["vP"], axis=1), "slip": cs["slip_speed"],
                 "penetration": cs["penetration"], "engine_energy": E}
