@@ -50,7 +50,15 @@ def R_AB(q1, q2):
     if np.ndim(q1) == 0 and np.ndim(q2) == 0:  # one pose: the product written out (the same bits)
         c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
         return np.array([[c1, -s1 * s2, s1 * c2], [s1, c1 * s2, -c1 * c2], [0.0, c2, s2]])
-    return R_z(q1) @ _R_HB0 @ R_x(-_a(q2))
+    # many poses: the same product written out, element by element (R_z(q1) @ R_HB0 @ R_x(-q2)
+    # as matrix products cost 0.6 ms per 250 rows, most of the harness's MuJoCo mapping; issue 22)
+    q1, q2 = np.broadcast_arrays(_a(q1), _a(q2))
+    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+    R = np.empty(q1.shape + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = c1, -s1 * s2, s1 * c2
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = s1, c1 * s2, -c1 * c2
+    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = 0.0, c2, s2
+    return R
 
 
 def R_AC(q1, q2, q3):
@@ -156,11 +164,13 @@ def contact_slip(R_AC_, x_C, v_C, w_C, Rw):
 
 
 def state_from_wheel(R_AC_, x_C, w_C, Rw):
-    """(q1..q5, u1..u3) of a wheel pose and angular velocity; q4, q5 the lowest rim point."""
+    """(q1..q5, u1..u3) of a wheel pose and angular velocity; q4, q5 the lowest rim point
+    (the angles and the lean frame computed once: what angles_from_wheel and speeds_from_wheel give)."""
     q1, q2, q3 = angles_from_wheel(R_AC_)
-    u1, u2, u3 = speeds_from_wheel(R_AC_, w_C)
-    b2 = R_AB(q1, q2)[..., :, 1]
-    P = _a(x_C) - Rw * b2
+    RB = R_AB(q1, q2)
+    w = _a(w_C)
+    u1, u2, u3 = (np.sum(w * RB[..., :, i], -1) for i in range(3))
+    P = _a(x_C) - Rw * RB[..., :, 1]
     return q1, q2, q3, P[..., 0], P[..., 1], u1, u2, u3
 
 
