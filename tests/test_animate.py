@@ -123,3 +123,22 @@ def test_view_without_a_display_says_so_in_one_line(trajs, monkeypatch, capsys):
         assert main(["view", src]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "needs a display" in err
+
+
+def test_progress_on_stderr_silenced_by_quiet_and_parents(trajs, tmp_path):
+    """Drawing takes seconds to minutes: a progress line on stderr (the shared gyrowheel.progress),
+    then one while the file is written; --quiet prints nothing there; --parents makes the folders
+    (and a failing animation leaves none behind)."""
+    _, a, _, _ = trajs
+    out = tmp_path / "new" / "deeper" / "robot.gif"
+    args = ("--renderer", "matplotlib", "--fps", "10", "--size", "120x90")
+    r = _animate(a, "--out", out, *args, "--parents")
+    assert r.returncode == 0 and out.is_file(), r.stderr
+    lines = r.stderr.splitlines()
+    assert any(x.startswith("animate: drawing: 1/3 frames") for x in lines), lines  # 0 to 0.2 s at 10 fps
+    assert any(x.startswith("animate: drawing: 3/3 frames") for x in lines), lines
+    assert lines[-1] == f"animate: writing {out}"
+    q = _animate(a, "--out", tmp_path / "q.gif", *args, "--quiet")
+    assert q.returncode == 0 and q.stderr == "" and "3 frames" in q.stdout
+    r = _animate(a, "--out", tmp_path / "x" / "y" / "robot.png", *args, "--parents")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and not (tmp_path / "x").exists()

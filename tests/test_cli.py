@@ -20,7 +20,7 @@ def test_help_on_every_subcommand():
     r = run("--help")
     assert r.returncode == 0
     for cmd in ("scenarios", "engines", "simulate", "plot", "demo", "codegen", "models",
-                "compare", "bench", "report"):
+                "compare", "bench", "report", "modes", "check", "animate", "view", "sweep"):
         assert cmd in r.stdout
         rc = run(cmd, "--help")
         assert rc.returncode == 0 and "usage" in rc.stdout, cmd
@@ -30,6 +30,23 @@ def test_scenarios_lists_builtins(capsys):
     assert main(["scenarios"]) == 0
     out = capsys.readouterr().out
     assert "paper_robot " in out and "steady_turn_disk" in out
+    assert main(["scenarios", "--model", "whipple"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].split() == ["scenario", "model", "duration", "description"]
+    assert out[1:] and all(x.split()[1] == "whipple" for x in out[1:])
+    assert main(["scenarios", "--model", "nope"]) == 2
+    assert "--model: unknown model 'nope'" in capsys.readouterr().err
+
+
+def test_version_and_help_are_quick_imports():
+    """--version is the installed distribution's; --help lists every subcommand (the parser imports
+    nothing numerical: tests/test_cli_vocabulary.py)."""
+    from importlib import metadata
+
+    r = run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"gyrowheel {metadata.version('gyrowheel')}"
+    r = run("simulate", "--help")
+    assert "--dt DT" in r.stdout and "drake" in r.stdout  # the engines with a dt, from their declarations
 
 
 def test_simulate_writes_trajectory(tmp_path, capsys):

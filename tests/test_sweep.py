@@ -119,3 +119,38 @@ def test_conditioning_separates_a_stable_from_an_unstable_point():
     # measured: stable gain 1.02, FTLE 0.02 /s; unstable gain 41, FTLE 3.7 /s (1 s horizon)
     assert 1.0 <= gain["stable"]["gain_q2"] < 1.1 and abs(gain["stable"]["ftle_per_s"]) < 0.1
     assert gain["unstable"]["gain_q2"] > 30.0 and gain["unstable"]["ftle_per_s"] > 3.0
+
+
+def test_one_out_holds_one_horizon(tmp_path, capsys):
+    """A rerun into the same --out with another --duration is refused in one line, nothing written
+    (the heatmaps, sweep.json and the report read a folder as one grid; docs/cli.md); the same
+    --duration resumes; duration as a grid axis is a column like any other."""
+    out = tmp_path / "h"
+    argv = ["sweep", "--scenario", "paper_disk", "--grid", "initial.u3=5,6", "--engines", "kane", "--workers", "0",
+            "--out", str(out), "--quiet", "--no-plots"]
+    assert main(argv + ["--duration", "0.05"]) == 0
+    before = {f: (out / f).read_text() for f in ("sweep.csv", "sweep.json")}
+    capsys.readouterr()
+    assert main(argv + ["--duration", "0.1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "one --out holds one horizon" in err[0] and "--duration 0.05" in err[0], err
+    assert {f: (out / f).read_text() for f in before} == before
+    assert main(argv + ["--duration", "0.05"]) == 0  # the same horizon: a resume, nothing to do
+    assert (out / "sweep.csv").read_text() == before["sweep.csv"]
+    # a fixed-horizon folder refuses a sweep over duration, too
+    assert main(argv + ["--grid", "duration=0.05,0.1"]) == 2
+    assert "fixed horizon" in capsys.readouterr().err
+    # duration as a grid axis: both horizons in one folder, each row its own
+    g = tmp_path / "g"
+    argv_g = ["sweep", "--scenario", "paper_disk", "--grid", "initial.u3=5,6", "--grid", "duration=0.05,0.1",
+              "--engines", "kane", "--workers", "0", "--out", str(g), "--quiet"]
+    assert main(argv_g) == 0
+    with open(g / "sweep.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4 and sorted({float(r["duration"]) for r in rows}) == [0.05, 0.1]
+    extended = [x if x != "duration=0.05,0.1" else "duration=0.05,0.1,0.15" for x in argv_g]
+    assert main(extended) == 0  # the grid extended: only the new horizon runs
+    with open(g / "sweep.csv", newline="") as fh:
+        assert len(list(csv.DictReader(fh))) == 6
+    assert main(["sweep", "--scenario", "paper_disk", "--grid", "initial.u3=5,6", "--engines", "kane",
+                 "--workers", "0", "--duration", "0.05", "--out", str(g), "--quiet", "--no-plots"]) == 2

@@ -4,10 +4,15 @@ Exit codes: 0 success (also when the robot falls: the stop is reported and recor
 2 bad input (unknown or malformed scenario, unknown engine or setting, bad option values; one
 line naming the field), 3 an engine package is not installed, 1 an unexpected failure.
 Nothing is left half-written.
+
+Building the parser imports nothing numerical (no numpy, numba or engine): ``gyrowheel --help``
+and ``--version`` stay fast. Each command imports what it needs inside its function, and a help
+text that needs the engines' declarations is a ``common.LazyHelp`` (docs/cli.md).
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 from . import harness, run
@@ -19,8 +24,7 @@ __all__ = ["main", "build_parser", "CLIError"]
 def build_parser() -> Parser:
     ap = Parser(prog="gyrowheel", description="Cross-validation workbench for multibody engines on the "
                 "Gyrover-type one-wheel robot (Kane reference).")
-    from ..provenance import package_version  # `gyrowheel --version`: the installed distribution's
-    ap.add_argument("--version", action="version", version=f"gyrowheel {package_version('gyrowheel') or '0+unknown'}")
+    ap.add_argument("--version", action=_Version, help="print the installed version and exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
     run.add_commands(sub)
     harness.add_commands(sub)
@@ -28,7 +32,52 @@ def build_parser() -> Parser:
     from . import check; check.add_commands(sub)  # noqa: E702 - `gyrowheel check` (cli/check.py)
     from . import animate; animate.add_commands(sub)  # noqa: E702 - `gyrowheel animate | view` (cli/animate.py)
     from . import sweep; sweep.add_commands(sub)  # noqa: E702 - `gyrowheel sweep` (cli/sweep.py)
+    from . import score; score.add_commands(sub)  # noqa: E702 - `gyrowheel score | advise` (cli/score.py)
     return ap
+
+
+class _Version(argparse.Action):
+    """``gyrowheel --version``: the installed distribution's version, read only when asked."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        sys.stdout.write(f"gyrowheel {installed_version()}\n")
+        parser.exit()
+
+
+def installed_version(dist: str = "gyrowheel") -> str:
+    """The installed distribution's version: the ``Version:`` of the first ``DIST-*.dist-info``
+    on sys.path (where importlib.metadata finds it, without importing that module: ~40 ms),
+    else importlib.metadata's answer, else ``0+unknown`` (a source tree never installed)."""
+    import os
+
+    want = dist.lower().replace("-", "_")
+    for entry in sys.path:
+        try:
+            names = os.listdir(entry or ".")
+        except OSError:
+            continue
+        for n in names:
+            # NAME-VERSION.dist-info, NAME normalised with underscores (PEP 427 / 491)
+            if not n.endswith(".dist-info") or n[:-len(".dist-info")].partition("-")[0].lower() != want:
+                continue
+            try:
+                with open(os.path.join(entry or ".", n, "METADATA"), encoding="utf-8") as fh:
+                    for line in fh:
+                        if line.startswith("Version:"):
+                            return line.split(":", 1)[1].strip()
+                        if not line.strip():
+                            break
+            except OSError:
+                pass
+    from importlib import metadata
+
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return "0+unknown"
 
 
 class Terminated(KeyboardInterrupt):
@@ -40,36 +89,45 @@ def _on_sigterm(signum, frame):
 
 
 def main(argv=None) -> int:
-    from ..contract import EngineError, EngineUnavailable
+    # --help, --version and usage errors end here, before anything numerical (or the output
+    # layer) is imported; the parser cleans what it prints itself (common.Parser)
+    args = build_parser().parse_args(argv)
     from ..output import CleanStream, clean_text
 
     out0, err0 = sys.stdout, sys.stderr
     if not isinstance(out0, CleanStream):
         sys.stdout, sys.stderr = CleanStream(out0), CleanStream(err0)
     try:
-        return _main(argv, EngineError, EngineUnavailable, clean_text)
+        return _main(args, clean_text)
     finally:
         sys.stdout, sys.stderr = out0, err0
 
 
-def _main(argv, EngineError, EngineUnavailable, clean_text) -> int:
+def _main(args, clean_text) -> int:
     import signal
 
-    ap = build_parser()
-    args = ap.parse_args(argv)
+    from .common import engine_log
+
     old = None
     try:
         old = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread: leave it
         pass
     try:
-        return int(args.func(args) or 0)
-    except EngineUnavailable as e:
-        print(f"gyrowheel: {clean_text(e)}", file=sys.stderr)
-        return EXIT_UNAVAILABLE
-    except (CLIError, EngineError, ValueError) as e:  # ScenarioError, SettingsError, ... are ValueErrors
-        print(f"gyrowheel: error: {clean_text(e)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        with engine_log(bool(getattr(args, "quiet", False))):
+            return int(args.func(args) or 0)
+    except Exception as e:  # noqa: BLE001 - sorted below; anything else is re-raised
+        # the engines' error classes: an instance of one exists only once gyrowheel.contract is
+        # imported, so a command that never imported it (gyrowheel scenarios) never pays for numpy
+        contract = sys.modules.get("gyrowheel.contract")
+        if contract is not None and isinstance(e, contract.EngineUnavailable):
+            print(f"gyrowheel: {clean_text(e)}", file=sys.stderr)
+            return EXIT_UNAVAILABLE
+        if isinstance(e, (CLIError, ValueError)) or (contract is not None and isinstance(e, contract.EngineError)):
+            # ScenarioError, SettingsError, ... are ValueErrors
+            print(f"gyrowheel: error: {clean_text(e)}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        raise
     except Terminated:
         print("gyrowheel: terminated (SIGTERM); nothing unfinished was recorded as done", file=sys.stderr)
         return 143

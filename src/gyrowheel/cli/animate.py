@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from .common import CLIError, positive
+from .common import CLIError, add_parents, add_quiet, positive
 
 __all__ = ["add_commands"]
 
@@ -37,17 +37,68 @@ def _size(text: str) -> tuple:
     return w, h
 
 
+class _AnimateProgress:
+    """animation.animate's progress(stage, done, total) as the shared progress line on stderr
+    (gyrowheel.progress: a bar on a terminal, a line per 10 % in a log), then one line for the
+    encoding; nothing with --quiet."""
+
+    def __init__(self, out, enabled: bool):
+        self.out, self.enabled, self.bar = out, enabled, None
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if stage == "frames":
+            if self.bar is None:
+                from ..progress import Progress
+
+                self.bar = Progress("animate: drawing", total, unit="frames")
+            self.bar(done)
+        elif stage == "write" and done == 0:
+            self.close()
+            print(f"animate: writing {self.out}", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def _make_parents(out: Path) -> list:
+    """The missing folders above ``out``, made (--parents); returns them, deepest last."""
+    made = []
+    p = out.parent
+    while not p.exists() and p != p.parent:
+        made.append(p)
+        p = p.parent
+    for d in reversed(made):
+        d.mkdir()
+    return list(reversed(made))
+
+
 def cmd_animate(args) -> int:
     from ..harness import animation
 
     trajs = _read(args.files)
+    size = _size(args.size)
+    out_path = Path(args.out)
+    made = _make_parents(out_path) if args.parents else []
+    prog = _AnimateProgress(out_path, enabled=not args.quiet)
     try:
         out, which, n = animation.animate(trajs, args.out, layout=args.layout, renderer=args.renderer,
-                                          fps=args.fps, speed=args.speed, size=_size(args.size),
+                                          fps=args.fps, speed=args.speed, size=size,
                                           follow=args.view == "follow", half_width=args.half_width,
-                                          duration=args.duration)
-    except animation.AnimationError as e:
-        raise CLIError(str(e)) from None
+                                          duration=args.duration, progress=prog)
+    except BaseException as e:
+        prog.close()
+        for d in reversed(made):  # nothing left behind: the folders made for it go again (if empty)
+            try:
+                d.rmdir()
+            except OSError:
+                break
+        if isinstance(e, animation.AnimationError):
+            raise CLIError(str(e)) from None
+        raise
     print(f"{out}: {n} frames at {args.fps:g} fps, {len(trajs)} trajectory(ies) {args.layout}, renderer {which}")
     return 0
 
@@ -105,7 +156,7 @@ def add_commands(sub) -> None:
                        "Headless: MuJoCo's offscreen renderer where OpenGL (EGL) works, else matplotlib. GIF needs "
                        "only Pillow; MP4 needs ffmpeg.")
     p.add_argument("files", nargs="+", metavar="TRAJ.csv", help="trajectory files")
-    p.add_argument("--out", required=True, help="output file: .gif or .mp4")
+    p.add_argument("--out", required=True, help="output file: .gif or .mp4 (its folder must exist, or --parents)")
     p.add_argument("--layout", choices=("side", "overlay"), default="side",
                    help="side: a panel per trajectory (default); overlay: one panel, a colour each")
     p.add_argument("--renderer", choices=("auto", "mujoco", "matplotlib"), default="auto",
@@ -119,6 +170,8 @@ def add_commands(sub) -> None:
                    help="follow: the camera moves with the (first) robot (default); whole: the whole path")
     p.add_argument("--half-width", type=positive("--half-width"), help="follow view: metres either side "
                    "(default 3 wheel radii)")
+    add_parents(p, "--out's")
+    add_quiet(p, "animate draws without its progress line")
     p.set_defaults(func=cmd_animate)
 
     p = sub.add_parser("view", help="play a trajectory or a scenario in MuJoCo's interactive viewer (needs a display)",

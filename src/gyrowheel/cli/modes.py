@@ -5,21 +5,29 @@ from __future__ import annotations
 
 import sys
 
-from .common import CLIError, engine_list, engine_settings, positive
+from .common import (ENGINES_HELP, CLIError, add_force, add_parents, add_quiet, add_scenario, default_engines,
+                     engine_list, engine_settings, load_scenario, out_dir, positive)
 
 __all__ = ["add_commands"]
 
 
 def cmd_modes(args) -> int:
-    from .. import engines, scenarios
+    from .. import engines
     from ..harness.modes import parse_sweep, run_modes, write_modes
 
-    sc = scenarios.load(args.scenario)
+    if len(args.grid) > 1:
+        raise CLIError(f"--grid: modes sweeps one scenario key; got {len(args.grid)} ({', '.join(args.grid)})")
+    out_dir(args.out, args)  # its parent must exist (or --parents), before anything runs
+    sc = load_scenario(args)  # the validated ranges (or --force), as every command that runs a scenario
     try:
-        key, values = parse_sweep(args.sweep)
+        key, values = parse_sweep(args.grid[0])
     except ValueError as e:
-        raise CLIError(str(e)) from None
-    names = engine_list(args.engines, []) if args.engines else []
+        raise CLIError(str(e).replace("--sweep", "--grid")) from None
+    if args.engines and args.engines.strip() == "all":
+        # the default set of compare, sweep and bench; engine modes are measured on the robot only
+        names = default_engines(sc, args.quiet) if sc.model == "gyrover" else []
+    else:
+        names = engine_list(args.engines, []) if args.engines else []
     for n in names:
         ok, why = engines.is_available(n)
         if not ok:
@@ -30,7 +38,7 @@ def cmd_modes(args) -> int:
     res = run_modes(sc, args.about, key, values, names, amplitude_deg=args.amplitude, settings=sets,
                     quiet=args.quiet, out_csv=Path(args.out) / "engine_runs.csv" if names else None,
                     scheduler=args.scheduler, workers=args.workers)
-    out = write_modes(res, args.out, ["gyrowheel"] + sys.argv[1:])
+    out = write_modes(res, args.out, ["gyrowheel"] + sys.argv[1:], parents=args.parents)
     for b in res["boundaries"]:
         print(f"reference boundary: {key} = {b['value']:.12g} (unstable {b['unstable_side']})")
     if not res["boundaries"]:
@@ -52,19 +60,24 @@ def add_commands(sub) -> None:
                        "rolling at the scenario's u3; steady: the steady turn at its lean), sweep one numeric "
                        "scenario key, locate the stability boundaries, and (with --engines) fit each engine's "
                        "modes from small-perturbation runs. Writes OUT/modes.csv, modes.json, modes.png.")
-    p.add_argument("--scenario", required=True, help="built-in name or a .toml file")
+    add_scenario(p)
     p.add_argument("--about", choices=("upright", "steady"), default="steady",
                    help="the motion linearised about (default steady)")
-    p.add_argument("--sweep", required=True, metavar="KEY=START:STOP:NUM",
-                   help="the swept scenario key and its values, e.g. initial.u3=0:20:41 or params.Rw=0.1,0.2")
-    p.add_argument("--engines", help="comma-separated engines to measure (default: none, the reference only)")
+    p.add_argument("--grid", "--sweep", dest="grid", action="append", required=True, metavar="KEY=START:STOP:NUM",
+                   help="the swept scenario key and its values, e.g. initial.u3=0:20:41 or params.Rw=0.1,0.2 "
+                   "(one axis; the grammar of sweep's --grid); --sweep is the same option (its earlier spelling)")
+    p.add_argument("--engines", metavar="NAMES", help="comma-separated engines to measure, or all (the robot's "
+                   f"scenarios only): {ENGINES_HELP}; default: none, the reference's eigenvalues only (the measured "
+                   "modes take two runs per engine and swept value)")
     p.add_argument("--amplitude", type=positive("--amplitude"), default=0.2,
                    help="lean amplitude of the perturbation, deg (a second run uses half; default 0.2)")
     p.add_argument("--set", action="append", metavar="[ENGINE.]KEY=VALUE", help="an engine setting (repeatable)")
     p.add_argument("--workers", type=int, default=None,
                    help="engine runs in parallel: Dask worker processes (default one per core; 0: in this process)")
     p.add_argument("--scheduler", help="tcp://HOST:PORT of a running Dask scheduler (default: a local cluster)")
-    p.add_argument("--out", required=True, help="output directory (OUT/engine_runs.csv keeps finished runs: a rerun "
-                   "resumes)")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--out", required=True, help="output directory (made if missing; its parent must exist, or "
+                   "--parents; OUT/engine_runs.csv keeps finished runs: a rerun resumes)")
+    add_parents(p, "--out's")
+    add_force(p)
+    add_quiet(p)
     p.set_defaults(func=cmd_modes)

@@ -2,28 +2,28 @@
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
-from .common import (CLIError, add_budget_options, add_engine_options, budgets, count, engine_settings,
-                     load_scenario, out_dir, out_file, positive)
+from .common import (DEFAULT_REPEATS, CLIError, LazyHelp, add_budget_options, add_engine_options, add_force,
+                     add_parents, add_quiet, budgets, count, default_engines, engine_settings, load_scenario,
+                     out_dir, out_file, positive)
 
 __all__ = ["add_commands"]
 
 
 def cmd_scenarios(args) -> int:
+    """The built-ins from their TOML files' name, model, duration and description: no scenario is
+    built and no controller designed (scenarios.listing)."""
     from .. import models
-    from ..scenarios import builtin, builtin_models
+    from ..scenarios.listing import summaries
 
     if args.model is not None and args.model not in models.MODELS:
         raise CLIError(f"--model: unknown model {args.model!r}; known: {', '.join(models.names())}")
-    owners = builtin_models()
     print(f"{'scenario':24s} {'model':10s} {'duration':>8s}  description")
-    for n, m in owners.items():
-        if args.model is not None and m != args.model:
-            continue
-        s = builtin(n)
-        print(f"{n:24s} {m:10s} {s.duration:6.3g} s  {s.description}")
+    for s in summaries(args.model):
+        print(f"{s['name']:24s} {s['model']:10s} {s['duration']:6.3g} s  {s['description']}")
     return 0
 
 
@@ -99,7 +99,8 @@ def cmd_plot(args) -> int:
             raise CLIError(f"{p}: {len(traj)} row(s); the figures need two or more")
     except (ValueError, OSError) as e:
         raise CLIError(str(e)) from None
-    for path in model_figures(traj, args.out):
+    out = out_dir(args.out, args)
+    for path in model_figures(traj, out):
         print(path)
     return 0
 
@@ -109,6 +110,8 @@ def cmd_codegen(args) -> int:
 
     from .. import models
 
+    if args.model is not None and args.model not in models.MODELS:
+        raise CLIError(f"--model: unknown model {args.model!r}; known: {', '.join(models.names())}")
     names = [args.model] if args.model else [m for m in models.names() if models.get(m).codegen]
     if args.model and not models.get(args.model).codegen:
         raise CLIError(f"--model {args.model!r}: its equations are not generated (no ModelSpec.codegen)")
@@ -138,6 +141,18 @@ def _is_repo(root: Path) -> bool:
         return False
 
 
+_KEYFRAME_NAME = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+
+
+def _what(path: str) -> str:
+    """``mujoco MJCF`` etc.: the engine that declares ``path`` and the file's format."""
+    from .. import engines
+
+    fmt = {".xml": "MJCF", ".urdf": "URDF", ".sdf": "SDF"}.get(Path(path).suffix, Path(path).suffix.lstrip("."))
+    owner = next((n for n in engines.ENGINES if path in engines.spec(n).description_files), "?")
+    return f"{owner} {fmt}"
+
+
 def cmd_models(args) -> int:
     from ..harness import descriptions
     from ..trajectory import write_atomic
@@ -156,7 +171,13 @@ def cmd_models(args) -> int:
     if args.scenario and not args.out:
         raise CLIError("--out: required with --scenario (the repository's models/ hold each model's default "
                        "parameters)")
-    if args.scenario:  # one scenario: its model's files, with its parameters
+    if args.keyframe is not None:
+        if not args.out:
+            raise CLIError("--keyframe: only with --out (the repository's models/ keep the keyframe 'paper')")
+        if not _KEYFRAME_NAME.match(args.keyframe):
+            raise CLIError(f"--keyframe {args.keyframe!r}: 1 to 64 letters, digits, '_', '.' or '-'")
+    sc = None
+    if args.scenario:  # one scenario: its model's files, with its parameters and initial state
         sc = load_scenario(args)
         gens = {k: v for k, v in gens.items() if descriptions.model_of(k) == sc.model}
         params_of = {sc.model: sc.params}
@@ -164,29 +185,52 @@ def cmd_models(args) -> int:
         params_of = {m: descriptions.default_params(m) for m in {descriptions.model_of(k) for k in gens}}
     if args.scenario and not gens:
         raise CLIError(f"--scenario: no engine writes description files for model {sc.model!r}")
+    keyframe = args.keyframe
+    if sc is not None and keyframe is None:
+        keyframe = re.sub(r"[^A-Za-z0-9_.-]+", "_", sc.name)[:64] or "initial"
+
+    def render(path, fn):
+        return fn(params_of[descriptions.model_of(path)], **descriptions.render_kwargs(fn, sc, keyframe))
+
     if args.check:
         bad = 0
         for path, fn in gens.items():
             f = root / path
-            if not f.is_file() or f.read_text() != fn(params_of[descriptions.model_of(path)]):
+            if not f.is_file() or f.read_text() != render(path, fn):
                 print(f"{f}: differs from the generated model; run `gyrowheel models`")
                 bad += 1
+        if not bad:
+            print(f"models: {len(gens)} file(s) under {root / 'models'} match the generated models")
         return 1 if bad else 0
     if args.out:
         # DIR/mjcf/scene.xml, DIR/urdf/...: the layout of models/ (scene.xml includes gyrowheel.xml
         # by its name, so the two stay side by side)
         out = out_dir(args.out, args)
         # models/<model>/mjcf/x.xml -> OUT/mjcf/x.xml
-        files = {out / Path(*Path(path).parts[2:]): fn(params_of[descriptions.model_of(path)])
-                 for path, fn in gens.items()}
+        files = {out / Path(*Path(path).parts[2:]): (path, fn) for path, fn in gens.items()}
     else:
         if not _is_repo(root):
             raise CLIError(f"--out: required outside the gyrowheel repository ({str(root.resolve())!r} has no "
                            "gyrowheel pyproject.toml; give --out DIR, or --root REPO)")
-        files = {root / path: fn(params_of[descriptions.model_of(path)]) for path, fn in gens.items()}
-    for f, text in files.items():  # every text rendered before the first file is written
-        print(write_atomic(f, text, parents=True))
+        files = {root / path: (path, fn) for path, fn in gens.items()}
+    texts = {f: render(path, fn) for f, (path, fn) in files.items()}  # every text before the first write
+    for f, text in texts.items():
+        path, fn = files[f]
+        model = descriptions.model_of(path)
+        source = (f"the parameters of scenario {sc.name!r}" if sc is not None else
+                  f"the default parameters (scenario {_models_default_scenario(model)})")
+        if descriptions.render_kwargs(fn, None, "x"):  # a file with a keyframe
+            source += (f", keyframe {keyframe!r} at its initial state" if sc is not None
+                       else f", keyframe {keyframe or 'paper'!r} at the paper's initial state")
+        written = write_atomic(f, text, parents=True)
+        print(f"wrote {written} ({_what(path)}, model {model}): {source}")
     return 0
+
+
+def _models_default_scenario(model: str) -> str:
+    from .. import models
+
+    return models.get(model).default_scenario
 
 
 def cmd_demo(args) -> int:
@@ -205,8 +249,10 @@ def cmd_demo(args) -> int:
         figs = model_figures(traj, out / "reference" / "figures", prefix=f"{name}_")
         print(f"{f}: {traj.stop.reason} at {traj.stop.t:g} s; figures {', '.join(p.name for p in figs)}")
     for name in ("paper_robot", "paper_disk"):
-        cmp = run_compare(scenarios.load(name), engines.names(), duration=args.duration,
-                          repeats=args.repeats, quiet=args.quiet)
+        sc = scenarios.load(name)
+        with budgets(args):
+            cmp = run_compare(sc, default_engines(sc, args.quiet), duration=args.duration,
+                              repeats=args.repeats, quiet=args.quiet)
         cmp.command = ["gyrowheel"] + sys.argv[1:]
         write_compare(cmp, out / f"compare_{name}")
         print(f"{name}, {cmp.scenario.duration:g} s:")
@@ -216,13 +262,24 @@ def cmd_demo(args) -> int:
     return 0
 
 
-def add_commands(sub) -> None:
-    from .. import engines
-    from .. import models as _models
+def _model_names() -> list:
+    from .. import models
 
-    names = ", ".join(engines.ENGINES)
+    return sorted(models.MODELS)
+
+
+def _engine_names() -> str:
+    from .. import engines
+
+    return ", ".join(engines.ENGINES)
+
+
+def add_commands(sub) -> None:
+    # nothing numerical is imported to build these parsers (docs/cli.md): help texts that need the
+    # engine or model registry are LazyHelp
     p = sub.add_parser("scenarios", help="list the built-in scenarios",
-                       description="List the built-in scenarios with their model (gyrowheel.models).")
+                       description="List the built-in scenarios with their model (gyrowheel.models), duration and "
+                       "description, read from their TOML files (nothing is built).")
     p.add_argument("--model", default=None, help="only this model's scenarios (e.g. gyrover)")
     p.set_defaults(func=cmd_scenarios)
 
@@ -236,46 +293,57 @@ def add_commands(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one scenario with one engine, write a trajectory CSV",
                        description="Simulate a scenario with one engine and write the trajectory in the "
                        "paper's coordinates (t,q1..q5,q7,u1..u3, then diagnostics) as CSV.")
-    p.add_argument("--engine", default="kane", help=f"one of: {names} (default kane)")
+    p.add_argument("--engine", default="kane", help=LazyHelp(lambda: f"one of: {_engine_names()} (default kane)"))
     add_engine_options(p)
     p.add_argument("--sample", type=positive("--sample"), default=1e-3, help="output interval, s (default 0.001)")
     add_budget_options(p)
     p.add_argument("--out", required=True, help="output CSV file (its folder must exist, or --parents)")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    add_quiet(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("plot", help="draw the paper's figures from a trajectory CSV",
                        description="Draw the paper's figures 2-4 (robot) or 5-7 (disk) from a stored trajectory.")
     p.add_argument("file", help="trajectory CSV written by `gyrowheel simulate`")
-    p.add_argument("--out", required=True, help="output directory for the PNG files")
+    p.add_argument("--out", required=True, help="output directory for the PNG files (made if missing; its "
+                   "parent must exist, or --parents)")
+    add_parents(p, "--out's")
+    add_quiet(p, "plot prints only the files it wrote")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("demo", help="the main job: the paper's robot and disk with every engine, and the report",
                        description="Run the built-in default comparison and write trajectories, figures and report.")
     p.add_argument("--out", default="out", help="output directory (default: out)")
     p.add_argument("--duration", type=positive("--duration"), default=3.0, help="comparison horizon, s (default 3)")
-    p.add_argument("--repeats", type=count("--repeats"), default=3, help="timed repeats per engine (default 3)")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
-    p.add_argument("--parents", action="store_true", help="create the output folder's missing parents")
+    p.add_argument("--repeats", type=count("--repeats"), default=DEFAULT_REPEATS,
+                   help=f"timed repeats per engine (default {DEFAULT_REPEATS})")
+    add_budget_options(p, force=False, parents=False)  # --max-wall, --max-steps, --max-samples of each run
+    add_quiet(p)
+    add_parents(p, "the output folder's")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("codegen", help="regenerate each model's compiled equations from its derivation",
                        description="Derive each model's equations with sympy and rewrite "
                        "gyrowheel/models/<model>/equations.py (needs the derive extra).")
     p.add_argument("--check", action="store_true", help="only compare; exit 1 if they differ")
-    p.add_argument("--model", choices=sorted(_models.MODELS),
-                   help="one model (default: every model whose equations are generated)")
+    p.add_argument("--model", metavar="MODEL", help=LazyHelp(lambda: f"one model, of {', '.join(_model_names())} "
+                   "(default: every model whose equations are generated)"))
     p.set_defaults(func=cmd_codegen)
 
     p = sub.add_parser("models", help="write the engines' model files (MJCF, URDF, SDF): the repository's, or a scenario's",
                        description="Write every engine's model files (mjcf/, urdf/, sdf/) from the paper's parameters "
-                       "into the repository's models/, or from a scenario's parameters (--scenario) into --out: the "
-                       "files each engine builds for that scenario at its default settings.")
-    p.add_argument("--scenario", help="a built-in name or a .toml file: its parameters (needs --out)")
+                       "into the repository's models/, or from a scenario's parameters and initial state "
+                       "(--scenario) into --out: the files each engine builds for that scenario at its default "
+                       "settings (the MJCF robot's keyframe is the scenario's initial state). One line per file "
+                       "written: where, which engine's format, from what.")
+    p.add_argument("--scenario", help="a built-in name or a .toml file: its parameters and initial state (needs --out)")
     p.add_argument("--out", help="output folder (mjcf/, urdf/, sdf/ inside); required with --scenario and "
                    "outside the repository")
-    p.add_argument("--parents", action="store_true", help="create --out's missing parent folders")
+    p.add_argument("--keyframe", metavar="NAME", help="the name of the MJCF keyframe holding the initial state "
+                   "(with --out; default: the scenario's name, or paper for the paper's state)")
+    add_parents(p, "--out's")
+    add_force(p)
     p.add_argument("--root", default=".", help="repository root, written without --out (default: the current directory)")
     p.add_argument("--check", action="store_true", help="only compare; exit 1 if a file differs")
     p.add_argument("--only", action="append", metavar="PATH", help="only this file (repeatable), e.g. models/gyrover/mjcf/scene.xml")
+    add_quiet(p, "models prints only the files it wrote")
     p.set_defaults(func=cmd_models)

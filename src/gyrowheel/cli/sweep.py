@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .common import add_budget_options, CLIError, load_scenario, add_engine_options, count, engine_list, engine_settings, positive
+from .common import (CLIError, add_budget_options, add_engine_options, add_engines, add_quiet, count,
+                     default_engines, engine_list, engine_settings, load_scenario, positive)
 
 __all__ = ["add_commands"]
 
@@ -35,7 +36,10 @@ def cmd_sweep(args) -> int:
     from ..harness.sweep import parse_grid, run_sweep
 
     sc = load_scenario(args)  # the base scenario against the validated ranges, as simulate does
-    names = engine_list(args.engines, ["kane"])
+    if args.engines and args.engines.strip() != "all":
+        names = engine_list(args.engines, [])
+    else:  # the default set of compare and bench (common.default_engines)
+        names = default_engines(sc, args.quiet)
     sets = engine_settings(args, names)
     axes = [parse_grid(g) for g in args.grid]
     scheduler = _scheduler(args.scheduler)
@@ -43,7 +47,7 @@ def cmd_sweep(args) -> int:
         raise CLIError("--workers: the workers of --scheduler are that cluster's; give one or the other")
     try:
         res = run_sweep(sc, axes, names, args.out, settings=sets, duration=args.duration, sample=args.sample,
-                        force=args.force, max_wall_s=args.max_wall, parents=args.parents,
+                        force=args.force, max_wall_s=args.max_wall, max_steps=args.max_steps, parents=args.parents,
                         warn=lambda m: print(f"gyrowheel: warning: {m}", file=sys.stderr),
                         probe_rad=args.probe, scheduler=scheduler, workers=args.workers,
                         batch=args.batch, quiet=args.quiet, command=["gyrowheel"] + sys.argv[1:])
@@ -78,12 +82,13 @@ def add_commands(sub) -> None:
                        "settings) against the Kane reference, with the reference's own conditioning beside "
                        "each error; rows are appended to OUT/sweep.csv as they finish (a rerun does only what "
                        "is missing). Runs on an embedded local Dask cluster (one worker per core) or on "
-                       "--scheduler. docs/atlas.md.")
+                       "--scheduler. One OUT holds one horizon: a rerun with another --duration into the same "
+                       "OUT is refused (unless duration is a grid axis of both). docs/atlas.md, docs/cli.md.")
     add_engine_options(p)
     p.add_argument("--grid", action="append", required=True, metavar="KEY=START:STOP:N|KEY=V1,V2,...",
                    help="a grid axis (repeatable): a dotted scenario key (initial.u3, initial.q2_deg, params.Rw, "
                    "events.fall_angle_deg, inputs.T2, duration) or ENGINE.SETTING")
-    p.add_argument("--engines", help="comma-separated (default: kane)")
+    add_engines(p)
     p.add_argument("--sample", type=positive("--sample"), default=1e-3, help="sample interval, s (default 0.001)")
     p.add_argument("--probe", type=positive("--probe"), default=1e-7,
                    help="initial lean perturbation of the conditioning run, rad (default 1e-7; docs/atlas.md)")
@@ -94,5 +99,5 @@ def add_commands(sub) -> None:
     p.add_argument("--out", required=True, help="output directory (sweep.csv is appended to)")
     p.add_argument("--no-plots", action="store_true", help="do not draw the heatmaps")
     add_budget_options(p)  # --max-wall (each run), --force (outside the validated ranges), --parents
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    add_quiet(p)
     p.set_defaults(func=cmd_sweep)

@@ -255,7 +255,7 @@ def _bounds(panel_poses, follow: bool, i: int, half: float):
     return 0.5 * (lo + hi), max(0.5 * float((hi - lo).max()) + 1.5 * panel_poses[0][0].Rw, half)
 
 
-def _render_matplotlib(panels, labels, colours, size, follow, half, times):
+def _render_matplotlib(panels, labels, colours, size, follow, half, times, progress=None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -299,6 +299,8 @@ def _render_matplotlib(panels, labels, colours, size, follow, half, times):
             ax.set_title(f"{' / '.join(labs)}  t = {t:.2f} s", fontsize=8)
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+        if progress is not None:
+            progress(i + 1)
     plt.close(fig)
     return frames
 
@@ -367,7 +369,7 @@ def add_robot_geoms(mujoco, scn, p: Pose, colour, path_stride: int = 5) -> None:
         _add_segment(mujoco, scn, a + z, b + z, 0.004, rgba)
 
 
-def _render_mujoco(panels, labels, colours, size, follow, half, times):
+def _render_mujoco(panels, labels, colours, size, follow, half, times, progress=None):
     import mujoco
     from PIL import Image, ImageDraw
 
@@ -399,6 +401,8 @@ def _render_mujoco(panels, labels, colours, size, follow, half, times):
                 draw.text((6, 4), text, fill=(0, 0, 0))
                 row.append(np.asarray(img))
             frames.append(np.hstack(row))
+            if progress is not None:
+                progress(i + 1)
     finally:
         r.close()
     return frames
@@ -406,13 +410,14 @@ def _render_mujoco(panels, labels, colours, size, follow, half, times):
 
 def animate(trajs, out, *, layout: str = "side", renderer: str = "auto", fps: float = 25.0,
             speed: float = 1.0, size=(480, 360), follow: bool = True, half_width: float | None = None,
-            duration: float | None = None) -> tuple[Path, str, int]:
+            duration: float | None = None, progress=None) -> tuple[Path, str, int]:
     """Write an animation of ``trajs`` (Trajectory objects) to ``out`` (.gif or .mp4).
 
     ``layout``: ``side`` (a panel each) or ``overlay`` (one panel, a colour each); ``follow``:
     the view moves with the first robot (``half_width`` m either side, default 3 Rw), else it
-    holds the whole path. ``speed``: simulated seconds per second. Returns (path, renderer used,
-    frames)."""
+    holds the whole path. ``speed``: simulated seconds per second. ``progress(stage, done, total)``
+    is called as the work goes: stage ``"frames"`` after each frame drawn, ``"write"`` (0 of 1,
+    then 1 of 1) around the encoding. Returns (path, renderer used, frames)."""
     if not trajs:
         raise AnimationError("give at least one trajectory")
     if layout not in ("side", "overlay"):
@@ -436,6 +441,12 @@ def animate(trajs, out, *, layout: str = "side", renderer: str = "auto", fps: fl
     else:
         panels, labs, cols = [[ps] for ps in all_poses], [[x] for x in labels], [[c] for c in colours]
     render = _render_mujoco if which == "mujoco" else _render_matplotlib
-    frames = render(panels, labs, cols, tuple(int(v) for v in size), follow, half, times)
+    n = len(times)
+    step = None if progress is None else (lambda k: progress("frames", k, n))
+    frames = render(panels, labs, cols, tuple(int(v) for v in size), follow, half, times, step)
+    if progress is not None:
+        progress("write", 0, 1)
     _write_frames(frames, out, fps)
+    if progress is not None:
+        progress("write", 1, 1)
     return out, which, len(frames)

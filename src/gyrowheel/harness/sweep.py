@@ -36,10 +36,10 @@ from ..scenarios import Scenario, ScenarioError, from_dict
 from ..output import OutputDir, safe_stem
 from ..trajectory import _jsonable, write_atomic
 from . import conditioning as cond
-from .cluster import run_tasks
+from .cluster import RowsError, read_rows, run_tasks
 
 __all__ = ["parse_grid", "set_key", "scenario_at", "sweep_tasks", "point_task", "run_sweep", "TASK_KEY",
-           "write_sweep_json"]
+           "write_sweep_json", "check_horizon"]
 
 # the fields that identify a sweep task (a rerun skips the ones already in sweep.csv)
 TASK_KEY = ("model", "scenario", "duration", "sample", "probe_rad", "point", "engine", "settings")
@@ -157,7 +157,7 @@ def _split_axes(axes: list[tuple[str, list]], engine_names) -> tuple[list, dict]
 
 def sweep_tasks(sc: Scenario, axes: list[tuple[str, list]], engine_names, *, settings: dict | None = None,
                 duration: float | None = None, sample: float = 1e-3, probe_rad: float = cond.DEFAULT_PROBE_RAD,
-                force: bool = False, max_wall_s: float | None = None, warn=None
+                force: bool = False, max_wall_s: float | None = None, warn=None, max_steps: int | None = None
                 ) -> tuple[list[dict], list[str]]:
     """Every (grid point, engine, setting combination) as a task, point-major (so that a batch
     holds the engines of one point and shares its reference runs), and the grid's column names.
@@ -199,6 +199,7 @@ def sweep_tasks(sc: Scenario, axes: list[tuple[str, list]], engine_names, *, set
                               "probe_rad": float(probe_rad), "point": json.dumps(point, sort_keys=True),
                               "engine": e, "settings": json.dumps(st, sort_keys=True),
                               "grid": {**point, **grid_st}, "scenario_doc": ref_doc, "max_wall_s": max_wall_s,
+                              "max_steps": max_steps,
                               "grid_axes": [k for k, _ in scen_axes]})
     return tasks, cols
 
@@ -232,7 +233,8 @@ def point_task(task: dict) -> list[dict]:
         return [dict(row, status="budget", message=f"the reference: {ref.stop.message}"[:300])]
     t0 = time.perf_counter()
     try:
-        tr = eng.simulate(task["engine"], sp, st, sample=task["sample"], max_wall_s=task.get("max_wall_s"))
+        tr = eng.simulate(task["engine"], sp, st, sample=task["sample"], max_wall_s=task.get("max_wall_s"),
+                          max_steps=task.get("max_steps"))
     except eng.EngineUnavailable as e:
         return [dict(row, status="missing", message=str(e))]
     except (eng.EngineError, eng.SettingsError, ValueError, RuntimeError, FloatingPointError) as e:
@@ -247,6 +249,42 @@ def point_task(task: dict) -> list[dict]:
     return [row]
 
 
+def _fmt_s(values) -> str:
+    return ", ".join(f"{v:g}" for v in sorted(values))
+
+
+def check_horizon(csv_path, tasks: list[dict], axes: list[str]) -> None:
+    """One output folder holds one horizon (docs/cli.md): GridError (one line) when ``csv_path``
+    already holds rows over another duration than this sweep's and duration is not a grid axis
+    of this sweep, or when this sweep has duration as a grid axis and the rows there came from
+    a sweep at a fixed horizon. The rows are keyed by duration (TASK_KEY), but the heatmaps, the
+    sweep's JSON and the report's atlas read the folder as one grid, and would mix the horizons."""
+    p = Path(csv_path)
+    if p.is_symlink() or not p.is_file():
+        return  # nothing there (or something the writer refuses itself)
+    try:
+        rows = read_rows(p, warn=lambda m: None)
+    except (RowsError, OSError):
+        return  # a damaged table: the writer's own one-line refusal
+    old = {float(r["duration"]) for r in rows if isinstance(r.get("duration"), (int, float))}
+    if not old:
+        return
+    new = {float(t["duration"]) for t in tasks}
+    if "duration" not in axes:
+        if old - new:
+            (d,) = new or {float("nan")}
+            raise GridError(f"--duration: {p} holds rows over {_fmt_s(old)} s and this sweep's horizon is {d:g} s; "
+                            f"one --out holds one horizon (its heatmaps and report would mix them): give another "
+                            f"--out, or --duration {_fmt_s(old - new)}")
+        return
+    fixed = [r for r in rows if "duration" not in (r.get("grid_axes") if isinstance(r.get("grid_axes"), list)
+                                                  else [])]
+    if fixed:
+        raise GridError(f"--grid duration: {p} holds rows of a sweep at the fixed horizon {_fmt_s(old)} s; one "
+                        "--out holds one horizon unless duration is a grid axis of every sweep in it: give "
+                        "another --out")
+
+
 def write_sweep_json(out_dir: Path, doc: dict, name: str = "sweep") -> Path:
     p = Path(out_dir) / f"{safe_stem(name)}.json"
     write_atomic(p, json.dumps(_jsonable(doc), indent=1, sort_keys=True, default=str) + "\n")
@@ -257,13 +295,15 @@ def run_sweep(sc: Scenario, axes, engine_names, out_dir, *, settings: dict | Non
               duration: float | None = None, sample: float = 1e-3, probe_rad: float = cond.DEFAULT_PROBE_RAD,
               scheduler: str | None = None, workers: int | None = None, batch: int | None = None,
               quiet: bool = False, command=None, name: str = "sweep", extra: dict | None = None,
-              parents: bool = True, force: bool = False, max_wall_s: float | None = None, warn=None) -> dict:
+              parents: bool = True, force: bool = False, max_wall_s: float | None = None, warn=None,
+              max_steps: int | None = None) -> dict:
     """Build the tasks (validating everything), run what is not yet in OUT/NAME.csv, write
     OUT/NAME.json (``extra`` joins it); returns {rows, columns, tasks, wall_s}. Through
     gyrowheel.output.OutputDir: a second sweep into the same folder refuses while this one runs."""
     name = safe_stem(name)
     tasks, cols = sweep_tasks(sc, axes, engine_names, settings=settings, duration=duration, sample=sample,
-                              probe_rad=probe_rad, force=force, max_wall_s=max_wall_s, warn=warn)
+                              probe_rad=probe_rad, force=force, max_wall_s=max_wall_s, warn=warn, max_steps=max_steps)
+    check_horizon(Path(out_dir) / f"{name}.csv", tasks, [k for k, _ in axes])  # before anything is written
     with OutputDir(out_dir, parents=parents) as od:
         out = od.root
         base = sc if duration is None else sc.with_duration(duration)

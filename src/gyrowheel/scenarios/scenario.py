@@ -28,7 +28,7 @@ from ..modelspec import ScenarioError
 from ..modelspec import schema_error as _err
 from ..modelspec import schema_number as _number
 
-__all__ = ["Scenario", "ScenarioError", "load", "load_file", "from_dict", "builtin_names", "builtin",
+__all__ = ["Scenario", "ScenarioError", "load", "load_file", "from_dict", "builtin_names", "builtin", "coerce",
            "builtin_models"]
 
 _GENERIC_KEYS = ("model", "name", "description", "duration")
@@ -167,6 +167,23 @@ def builtin(name: str) -> Scenario:
         raise ScenarioError(f"unknown scenario {name!r}; built-ins: {', '.join(owners)} (or a .toml file)")
     text = _builtin_dir(owners[name]).joinpath(name + ".toml").read_text()
     return from_dict(tomllib.loads(text), source="builtin")
+
+
+def coerce(scenario, duration: float | None = None) -> Scenario:
+    """A Scenario from a built-in name, a TOML path, a dict in the TOML layout or a Scenario;
+    ``duration`` (s) replaces its own. ScenarioError (one line naming the field) on bad input."""
+    from pathlib import Path
+
+    if isinstance(scenario, Scenario):
+        sc = scenario
+    elif isinstance(scenario, dict):
+        sc = from_dict(scenario, source="dict")
+    elif isinstance(scenario, (str, Path)):
+        sc = load(scenario)
+    else:
+        raise ScenarioError(f"scenario: expected a name, a .toml path, a dict or a Scenario, "
+                            f"got {type(scenario).__name__}")
+    return sc.with_duration(duration) if duration is not None else sc
 
 
 def load(name_or_path) -> Scenario:

@@ -9,7 +9,8 @@ TrajectorySource plus either the armature servos' feedback -K x or, with SAP, th
 of Drake's PD-controlled actuators (a second TrajectorySource), all inside the diagram;
 ``set_inputs`` replaces the trajectories from a controller's tick on. A Drake
 exception ends the run with ``failure`` ("Drake: <its first line>"); the time inside AdvanceTo is
-``stats()["engine_s"]``.
+``stats()["engine_s"]``. What Drake logs while it builds and runs is ``stats()["engine_log"]``
+(engines/drake/log.py), never printed by the engine itself.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 from ....contract import EngineError, Segment
 from ....models.gyrover.packed import hold_inputs, inputs_at, pack
 from ....runloop import end_row
+from ..log import capture
 from . import build, mapping
 from .build import model_options, motors
 
@@ -34,6 +36,11 @@ class DrakeStepper:
     """One run of the Drake model of a scenario (settings: engine.SETTINGS, already checked)."""
 
     def __init__(self, scenario, settings: dict):
+        self.engine_log: list = []  # what Drake logged (engines/drake/log.py)
+        with capture(self.engine_log):
+            self._init(scenario, settings)
+
+    def _init(self, scenario, settings: dict):
         from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
         self.scenario = scenario
@@ -182,7 +189,8 @@ class DrakeStepper:
         """AdvanceTo(t); the first line of a Drake exception, or None."""
         t0 = time.perf_counter()
         try:
-            self.sim.AdvanceTo(t)
+            with capture(self.engine_log):
+                self.sim.AdvanceTo(t)
             return None
         except RuntimeError as e:
             return _first_line(e)
@@ -258,7 +266,10 @@ class DrakeStepper:
         return end_row(t, x, extra, t_target, self.last, self.scenario)
 
     def stats(self) -> dict:
-        return dict(self._stats)
+        out = dict(self._stats)
+        if self.engine_log:
+            out["engine_log"] = list(self.engine_log)
+        return out
 
 
 def _first_line(e: BaseException) -> str:

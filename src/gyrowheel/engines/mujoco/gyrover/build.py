@@ -54,7 +54,7 @@ from ....models.gyrover.bodies import mass_and_diagonal as _mi
 from ....models.gyrover.params import DEFAULTS, Params
 
 __all__ = ["OPTIONS", "robot_xml", "scene_xml", "compile_model", "ROBOT_FILE", "CENTRE_MASS",
-           "PITCH_SITES"]
+           "PITCH_SITES", "KEYFRAME"]
 
 ROBOT_FILE = "gyrowheel.xml"
 
@@ -135,27 +135,59 @@ def _rim_geom(params: Params, o: dict) -> str:
     return f'<geom name="rim" {shape} contype="0" conaffinity="0" rgba="0.2 0.2 0.25 1"/>'
 
 
-def _keyframe(params: Params, o: dict) -> list[str]:
-    """The paper's section 4 initial state, so that the scene opens rolling in a viewer."""
-    from ....models.gyrover.scenario import DEFAULT_INITIAL as P
+KEYFRAME = "paper"  # the keyframe's name in the repository's files (the paper's initial state)
+
+
+def _comment_text(s: str) -> str:
+    """Text safe inside an XML comment (no ``--``)."""
+    return str(s).replace("--", "- -")
+
+
+def _keyframe(params: Params, o: dict, scenario=None, keyframe: str | None = None) -> list[str]:
+    """The initial state as a keyframe, so that the scene opens rolling in a viewer: the paper's
+    section 4 state (the repository's files), or ``scenario``'s own initial state (its q, u,
+    Omega; the tilt rate and the drive torque of its inputs at t = 0), named ``keyframe``
+    (default ``paper``, or the scenario's name)."""
+    from ....models.gyrover.scenario import DEFAULT_INITIAL
     from .mapping import layout, to_engine
 
+    q7dot, T2 = 0.0, 0.0
+    if scenario is None:
+        P = DEFAULT_INITIAL
+        what = "the paper's section 4 initial state (lean 20 deg, u3 = 15 rad/s, rotor 1500 rad/s)"
+        name = keyframe or KEYFRAME
+    else:
+        from ....models.gyrover.packed import inputs_at, pack
+
+        ini = scenario.initial
+        P = {k: float(getattr(ini, k)) for k in DEFAULT_INITIAL}
+        _, q7dot, _, T2 = (float(v) for v in inputs_at(0.0, pack(scenario)))
+        what = (f"the initial state of scenario {_comment_text(scenario.name)!r} (lean "
+                f"{math.degrees(P['q2']):.6g} deg, u3 = {P['u3']:.6g} rad/s, rotor {P['Omega']:.6g} rad/s)")
+        name = keyframe or scenario.name
     rotor = params.I_G > 0.0
     lay = layout(rotor, o["chain"])
     q = [P["q1"], P["q2"], P["q3"], P["q4"], P["q5"], P["q7"]]
-    qpos, qvel = to_engine(np.array(q), np.array([P["u1"], P["u2"], P["u3"]]), 0.0, P["Omega"],
+    qpos, qvel = to_engine(np.array(q), np.array([P["u1"], P["u2"], P["u3"]]), q7dot, P["Omega"],
                            params.Rw, lay)
-    ctrl = [0.0]
+    ctrl = [T2]
     if rotor:
-        ctrl.append(P["q7"])
+        A, w = o["tilt_armature"], o["tilt_omega"]
+        ctrl.append(P["q7"] + 2.0 * A * w * q7dot / (A * w * w))  # the tilt servo's ctrl at the tilt rate
         if o["rotor"] in ("held", "servo"):
             ctrl.append(P["Omega"])
     if o["preload"] > 0:
         ctrl.append(0.0)
     return ["  <keyframe>",
-            "    <!-- the paper's section 4 initial state (lean 20 deg, u3 = 15 rad/s, rotor 1500 rad/s) -->",
-            f'    <key name="paper" qpos="{_v(*qpos)}" qvel="{_v(*qvel)}" ctrl="{_v(*ctrl)}"/>',
+            f"    <!-- {what} -->",
+            f'    <key name="{_xml_attr(name)}" qpos="{_v(*qpos)}" qvel="{_v(*qvel)}" ctrl="{_v(*ctrl)}"/>',
             "  </keyframe>"]
+
+
+def _xml_attr(s: str) -> str:
+    from xml.sax.saxutils import escape
+
+    return escape(str(s), {'"': "&quot;"})
 
 
 def _rotor_body(p: Params, o: dict, indent: str) -> list[str]:
@@ -261,8 +293,11 @@ def _bodies_ball(p: Params, o: dict) -> list[str]:
     return L
 
 
-def robot_xml(params: Params = DEFAULTS, **options) -> str:
-    """The robot: bodies, joints, actuators, sensors and a keyframe (no floor, no options)."""
+def robot_xml(params: Params = DEFAULTS, *, scenario=None, keyframe: str | None = None, **options) -> str:
+    """The robot: bodies, joints, actuators, sensors and a keyframe (no floor, no options). The
+    keyframe is the paper's initial state named ``paper`` (the repository's file), or with
+    ``scenario`` that scenario's initial state, named ``keyframe`` (default: the scenario's name);
+    the rest of the file does not depend on them (the engine sets each run's state itself)."""
     o = _opts(options)
     p = params
     has_rotor = p.I_G > 0.0
@@ -325,7 +360,7 @@ def robot_xml(params: Params = DEFAULTS, **options) -> str:
     a("    <!-- the rim contact as MuJoCo sees it, evaluated at the start of each step -->")
     a('    <contact name="rim_contact" geom1="rim" data="found force dist linvel" num="1"/>')
     a("  </sensor>")
-    L.extend(_keyframe(p, o))
+    L.extend(_keyframe(p, o, scenario, keyframe))
     a("</mujoco>")
     return "\n".join(L) + "\n"
 
