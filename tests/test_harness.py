@@ -134,7 +134,7 @@ def test_report_from_stored_results_never_simulates(tmp_path, monkeypatch):
 
 def test_report_on_empty_dir_is_an_error(tmp_path, capsys):
     assert main(["report", str(tmp_path), "--out", str(tmp_path / "rep")]) == 2
-    assert "no compare.json, bench.csv or trajectory" in capsys.readouterr().err
+    assert "no compare.json, bench.csv, sweep, modes result or trajectory" in capsys.readouterr().err
 
 
 def test_bench_keeps_horizons_apart(tmp_path, capsys):

@@ -117,16 +117,7 @@ def load_scenario(scenario, *, duration: float | None = None):
     from . import scenarios
 
     duration = _real(duration, "duration", optional=True)
-    if isinstance(scenario, scenarios.Scenario):
-        sc = scenario
-    elif isinstance(scenario, dict):
-        sc = scenarios.from_dict(_plain(scenario), source="dict")
-    elif isinstance(scenario, (str, Path)):
-        sc = scenarios.load(scenario)
-    else:
-        raise scenarios.ScenarioError(f"scenario: expected a name, a .toml path, a dict or a Scenario, "
-                                      f"got {type(scenario).__name__}")
-    return sc.with_duration(duration) if duration is not None else sc
+    return scenarios.coerce(_plain(scenario) if isinstance(scenario, dict) else scenario, duration)
 
 
 def simulate(scenario, engine: str = "kane", *, duration: float | None = None, sample: float = 1e-3,
@@ -158,14 +149,15 @@ def reference(scenario, *, duration: float | None = None, sample: float = 1e-3):
 
 
 def compare(scenario, engines=None, *, duration: float | None = None, sample: float = 1e-3,
-            settings: dict | None = None, repeats: int = 1, out=None, parents: bool = False, quiet: bool = True,
+            settings: dict | None = None, repeats: int = 3, out=None, parents: bool = False, quiet: bool = True,
             targets: dict | None = None):
     """Run the reference and each engine on ``scenario``; a
     :class:`~gyrowheel.harness.compare.Comparison` (``.reference``, ``.results``: one
     ``EngineResult`` per engine with ``status``, ``metrics`` and ``traj``).
 
-    ``engines``: names (default: every engine that supports the scenario's features; one not
-    installed comes back with status ``"missing"``). ``settings``: ``{engine: {key: value}}``.
+    ``engines``: names (default: every installed engine that builds the scenario's model and
+    supports its features, as the CLI; a named one not installed comes back with status
+    ``"missing"``). ``repeats``: timed repeats per engine (3, as the CLI). ``settings``: ``{engine: {key: value}}``.
     A named engine that does not support the scenario is refused before any run (EngineError).
     ``targets``: accuracy targets (metric -> value) over the model's, for ``.verdicts()``.
     ``out``: also write compare.md/.csv/.json, the trajectories and the plots there (its parent
@@ -190,8 +182,10 @@ def compare(scenario, engines=None, *, duration: float | None = None, sample: fl
         for i, e in enumerate(engines):
             _name(e, f"engines[{i}]")
     sc = load_scenario(scenario, duration=duration)
-    if engines is None:
-        names = capabilities.supporting(sc)
+    if engines is None:  # as the CLI: every installed engine that runs the scenario
+        from . import engines as _engines
+
+        names = [n for n in capabilities.supporting(sc) if _engines.is_available(n)[0]]
     else:
         names = [engines] if isinstance(engines, str) else engines
         capabilities.preflight(sc, names)
@@ -207,12 +201,17 @@ def description_files(scenario, engine: str | None = None) -> dict:
     scenario's model and parameters at their default settings (``gyrowheel models --scenario``)."""
     from . import engines
     from .contract import load_ref
-    from .harness.descriptions import model_of
+    from .harness.descriptions import model_of, render_kwargs
 
     sc = load_scenario(scenario)
     names = engines.names() if engine is None else [engines.spec(_name(engine, "engine")).name]
-    return {path: load_ref(ref)(sc.params) for n in names for path, ref in engines.spec(n).description_files.items()
-            if model_of(path) == sc.model}
+    out = {}
+    for n in names:
+        for path, ref in engines.spec(n).description_files.items():
+            if model_of(path) == sc.model:
+                fn = load_ref(ref)
+                out[path] = fn(sc.params, **render_kwargs(fn, sc, None))  # the scenario's own keyframe too
+    return out
 
 
 model_files = description_files  # its name before the model axis (``model`` now means the benchmark model)

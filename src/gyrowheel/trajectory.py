@@ -144,14 +144,13 @@ class Trajectory:
 
     # CSV ----------------------------------------------------------------------------------
     @classmethod
-    def from_numpy(cls, array, columns, *, model: str | None = None, scenario=None, engine: str = "user",
+    def from_numpy(cls, array, columns, *, scenario=None, coordinates=None, speeds=None, engine: str = "user",
                    meta: dict | None = None) -> "Trajectory":
         """A Trajectory from an (N, k) array whose columns are named ``columns``: ``t``, every
-        coordinate and speed of ``model`` (gyrowheel.models; default: the scenario's, else the
-        default model), and any extra columns. ``scenario`` (a Scenario) is kept in the metadata,
-        so the metrics can compute the model's invariants (energy, Jacobi integral) for it."""
-        from . import models
-
+        coordinate and speed, and any extra columns. The state's names are ``scenario``'s model's
+        (a Scenario: kept in the metadata, so the metrics can compute the model's invariants,
+        energy and Jacobi integral, for it), or ``coordinates`` and ``speeds`` given, or the
+        robot's (q1..q7, u1..u3)."""
         a = np.asarray(array, dtype=float)
         columns = [str(c) for c in columns]
         if a.ndim != 2 or a.shape[1] != len(columns):
@@ -159,23 +158,24 @@ class Trajectory:
                              f"got shape {a.shape}")
         if len(set(columns)) != len(columns):
             raise ValueError("Trajectory.from_numpy: column names repeat")
-        name = model or (getattr(scenario, "model", None)) or models.DEFAULT
-        spec = models.get(name)
-        missing = [c for c in ("t",) + spec.state if c not in columns]
+        spec = getattr(scenario, "spec", None)
+        coords = tuple(coordinates or (spec.coordinates if spec is not None else LEGACY_STATE[0]))
+        spds = tuple(speeds or (spec.speeds if spec is not None else LEGACY_STATE[1]))
+        missing = [c for c in ("t",) + coords + spds if c not in columns]
         if missing:
-            raise ValueError(f"Trajectory.from_numpy: model {name!r} needs the columns t, {', '.join(spec.state)}; "
+            raise ValueError(f"Trajectory.from_numpy: the state needs the columns t, {', '.join(coords + spds)}; "
                              f"missing: {', '.join(missing)} (gyrowheel.score scores a partial table)")
         col = {c: a[:, i] for i, c in enumerate(columns)}
         md = dict(meta or {})
         md.setdefault("engine", engine)
-        md.setdefault("model", name)
-        md.setdefault("state", {"coordinates": list(spec.coordinates), "speeds": list(spec.speeds)})
-        md.setdefault("stop", {"reason": "end", "t": float(col["t"][-1]) if len(col["t"]) else 0.0})
-        if scenario is not None:
+        if spec is not None:
+            md.setdefault("model", spec.name)
             md.setdefault("scenario", scenario.to_dict())
-        extra = {c: v for c, v in col.items() if c not in ("t",) + spec.state}
-        return cls(col["t"], np.column_stack([col[c] for c in spec.coordinates]),
-                   np.column_stack([col[c] for c in spec.speeds]), extra, md)
+        md.setdefault("state", {"coordinates": list(coords), "speeds": list(spds)})
+        md.setdefault("stop", {"reason": "end", "t": float(col["t"][-1]) if len(col["t"]) else 0.0})
+        extra = {c: v for c, v in col.items() if c not in ("t",) + coords + spds}
+        return cls(col["t"], np.column_stack([col[c] for c in coords]), np.column_stack([col[c] for c in spds]),
+                   extra, md)
 
     @classmethod
     def from_pandas(cls, df, **kwargs) -> "Trajectory":

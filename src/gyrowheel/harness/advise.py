@@ -50,7 +50,7 @@ def advise(scenario, targets: dict | None = None, engines=None, *, bench_dir="ou
            repeats: int = 1, quiet: bool = True) -> tuple[list, object]:
     """([Advice per engine], the Targets used) for ``scenario`` (a name, path, dict or Scenario)."""
     from .. import engines as eng
-    from ..api import load_scenario
+    from ..scenarios import coerce as load_scenario
     from . import bench as bn
     from .capabilities import supporting
     from .targets import targets_for

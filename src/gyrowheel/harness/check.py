@@ -220,8 +220,8 @@ def run_case(case: dict, reference, targets: dict | None = None) -> CaseResult:
         problems.append("the file's measurement is missing or already outside the tolerance: " + ", ".join(stale))
     if problems:
         r.status, r.message = "fail", "; ".join(problems)
+    from .targets import accuracy as _accuracy
     from .targets import targets_for
-    from .verdict import _accuracy
 
     r.accurate, rows = _accuracy(m, targets_for(sc.model, case["scenario"], targets), sc.model)
     r.accuracy = {k: {"value": v, "target": t, "ok": ok} for k, v, t, ok in rows}

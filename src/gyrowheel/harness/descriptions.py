@@ -15,7 +15,7 @@ from .. import engines
 from .. import models as _models
 from ..contract import load_ref
 
-__all__ = ["paths", "available", "render", "model_of", "default_params"]
+__all__ = ["paths", "available", "render", "model_of", "default_params", "render_kwargs"]
 
 
 def _entries() -> dict:
@@ -60,3 +60,20 @@ def available() -> dict:
 def render(path: str, params=None) -> str:
     """The text of one description file, for ``params`` (default: the model's defaults)."""
     return load_ref(_entries()[path])(default_params(model_of(path)) if params is None else params)
+
+
+def render_kwargs(fn, sc, keyframe) -> dict:
+    """The scenario-specific keywords a description function takes (the MJCF robot's keyframe:
+    ``scenario`` and ``keyframe``), from its signature."""
+    import inspect
+
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return {}
+    kw = {}
+    if sc is not None and "scenario" in params:
+        kw["scenario"] = sc
+    if keyframe is not None and "keyframe" in params:
+        kw["keyframe"] = keyframe
+    return kw

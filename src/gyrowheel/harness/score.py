@@ -150,10 +150,11 @@ def score(data, scenario, *, columns: dict | None = None, targets: dict | None =
     dict or a Scenario): every metric its columns allow, and both verdicts."""
     from .. import engines
     from .. import metrics as mx
-    from ..api import load_scenario
+    from ..scenarios import coerce as load_scenario
     from ..kane.engine import REFERENCE_SETTINGS
+    from .targets import accuracy as _accuracy
     from .targets import targets_for
-    from .verdict import Verdict, _accuracy
+    from .verdict import Verdict
 
     sc = load_scenario(scenario)
     spec = sc.spec

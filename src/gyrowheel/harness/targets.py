@@ -14,7 +14,7 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 
-__all__ = ["Targets", "targets_for", "parse_target", "TEXT_KEYS"]
+__all__ = ["Targets", "targets_for", "parse_target", "accuracy", "TEXT_KEYS"]
 
 TEXT_KEYS = ("why",)
 META_KEYS = ("why", "horizon_s")
@@ -120,3 +120,23 @@ def parse_target(text: str) -> tuple[str, float]:
     except ValueError:
         raise ValueError(f"--target {text!r}: {val!r} is not a number") from None
     return key, _number(v, f"--target {key}")
+
+
+def accuracy(metrics: dict, targets, model: str) -> tuple[str, list]:
+    """The accurate verdict of a run's metrics: ("yes" | "no" | "no target", [(metric, value,
+    target, ok)]), ok None for a metric the run does not have (not measured, not counted)."""
+    from .. import metrics as mx
+
+    if not targets.values:
+        return "no target", []
+    rows = []
+    for k, target in targets.values.items():
+        v = mx.get_metric(metrics, k, model, None)
+        if not (isinstance(v, (int, float)) and not isinstance(v, bool)):
+            rows.append((k, None, target, None))  # not measured by this run
+            continue
+        rows.append((k, float(v), target, math.isfinite(v) and v <= target))
+    judged = [r for r in rows if r[3] is not None]
+    if not judged:
+        return "no target", rows
+    return ("yes" if all(r[3] for r in judged) else "no"), rows

@@ -140,22 +140,7 @@ def summary_counts(verdicts) -> dict:
     return out
 
 
-def _accuracy(metrics: dict, targets, model: str) -> tuple[str, list]:
-    from .. import metrics as mx
-
-    if not targets.values:
-        return "no target", []
-    rows = []
-    for k, target in targets.values.items():
-        v = mx.get_metric(metrics, k, model, None)
-        if not (isinstance(v, (int, float)) and not isinstance(v, bool)):
-            rows.append((k, None, target, None))  # not measured by this run
-            continue
-        rows.append((k, float(v), target, math.isfinite(v) and v <= target))
-    judged = [r for r in rows if r[3] is not None]
-    if not judged:
-        return "no target", rows
-    return ("yes" if all(r[3] for r in judged) else "no"), rows
+from .targets import accuracy as _accuracy  # noqa: E402 - kept under its old name
 
 
 def _same_settings(case: dict, run: dict) -> bool:
