@@ -86,7 +86,8 @@ def cmd_bench(args) -> int:
 def cmd_report(args) -> int:
     from ..harness.report import write_report
 
-    p = write_report(args.results, out_dir(args.out, args), targets=targets(args))
+    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    p = write_report(args.results, out_dir(args.out, args), targets=targets(args), progress=progress)
     print(p)
     return 0
 
