@@ -1,14 +1,17 @@
 """The Exudyn engine's declaration: settings, build, and what the harness needs to know.
 
-Model: ``model.py`` (built in Python from the scenario's Params: there is no model file);
-state conversion: ``mapping.py``; the stepper: ``sim.py``. Integration: Exudyn's implicit
-trapezoidal rule with index-2 constraints (Newmark beta 1/4, gamma 1/2), fixed steps. Why each
-default is what it is: docs/engines/exudyn.md (the study, bench/exudyn_study.py).
+Models: the robot (``gyrover/``) and the Whipple bicycle (``whipple/``), each built in Python
+from the scenario's Params (there is no model file): ``build.py``; state conversion:
+``mapping.py``; the stepper: ``sim.py``; the masses read back: ``bodies.py``. Integration:
+Exudyn's implicit trapezoidal rule with index-2 constraints (Newmark beta 1/4, gamma 1/2), fixed
+steps. Why each default is what it is: docs/engines/exudyn.md (the study, bench/exudyn_study.py;
+the bicycle's: its section "The bicycle", tests/test_engine_exudyn_whipple.py).
 """
 
 from __future__ import annotations
 
 from ...models.gyrover.scenario import FEATURES
+from ...models.whipple.scenario import FEATURES as WHIPPLE_FEATURES
 from ...contract import EngineError, EngineSpec
 from ...settings import Setting
 
@@ -61,6 +64,10 @@ def build(scenario, settings: dict):
             f"engine 'exudyn': integrator {integ!r} is explicit: Exudyn's explicit solvers reject the "
             f"rolling joint, or, with constraints not eliminated, silently ignore it (the wheel falls "
             f"through the ground while reporting success); use {', '.join(IMPLICIT)}")
+    if getattr(scenario, "model", "gyrover") == "whipple":
+        from .whipple.sim import WhippleStepper
+
+        return WhippleStepper(scenario, settings)
     from .gyrover.sim import ExudynStepper
 
     return ExudynStepper(scenario, settings)
@@ -71,6 +78,16 @@ def build(scenario, settings: dict):
 GYROVER_BUILD = ('rotor', 'root')
 ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
 GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
+# how the engine builds the bicycle: where its tree is rooted, and its Newton Jacobian (the stale one
+# costs the bicycle 3x the iterations; the robot's stepper keeps Exudyn's default) (docs/engines/exudyn.md#the-bicycle)
+WHIPPLE_KNOBS = {
+    "root": Setting("contact", f"bicycle: where the tree is rooted: contact (x, y of the rear contact; the rear "
+                    f"wheel's height exact) | centre (the rear wheel centre) ({DOC}#the-bicycle)", str,
+                    choices=("contact", "centre")),
+    "newton_jacobian": Setting("per_step", f"bicycle, modified Newton: per_step (a new Jacobian at the start of "
+                               f"every step) | kept (Exudyn's default: kept while Newton contracts) "
+                               f"({DOC}#the-bicycle)", str, choices=("per_step", "kept")),
+}
 
 
 ENGINE = EngineSpec(
@@ -81,15 +98,18 @@ ENGINE = EngineSpec(
     packages=(("exudyn", "exudyn"),),
     knob="dt",
     settings=ENGINE_KNOBS,
-    model_settings={"gyrover": GYROVER_KNOBS},
+    model_settings={"gyrover": GYROVER_KNOBS, "whipple": WHIPPLE_KNOBS},
     build=build,
     doc=DOC,
     style={"color": "C4", "linestyle": (0, (5, 1, 1, 1)), "marker": "d"},
     sweep=(("default", {}, "dt", (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4)),),
     shown=("integrator", "rotor"),
-    free_rotor=lambda settings: settings["rotor"] == "free",
-    supports=frozenset(FEATURES),
+    free_rotor=lambda settings: settings.get("rotor") == "free",  # the bicycle has no rotor
+    supports=frozenset(FEATURES) | frozenset(WHIPPLE_FEATURES),
+    models=("gyrover", "whipple"),
     description_files={},
-    mapping_roundtrip={"gyrover": "gyrowheel.engines.exudyn.gyrover.mapping:roundtrip_error"},
-    bodies={"gyrover": "gyrowheel.engines.exudyn.gyrover.bodies:read_bodies"},
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.exudyn.gyrover.mapping:roundtrip_error",
+                       "whipple": "gyrowheel.engines.exudyn.whipple.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.exudyn.gyrover.bodies:read_bodies",
+            "whipple": "gyrowheel.engines.exudyn.whipple.bodies:read_bodies"},
 )
