@@ -78,8 +78,13 @@ def test_a_case_of_an_unknown_engine_is_an_error_not_a_crash(tmp_path):
 def test_the_default_cases_are_the_suites():
     files = check.case_files()
     # every model's suite, from the package (gyrowheel/models/<model>/cases/)
-    pkg = ROOT / "src" / "gyrowheel" / "models" / "gyrover" / "cases"
-    assert [f.resolve() for f in files] == sorted(p.resolve() for p in pkg.glob("cross_validation*.toml"))
+    from gyrowheel import models
+
+    want = []
+    for m in models.names():  # each model's folder in registry order, its files sorted
+        pkg = ROOT / "src" / "gyrowheel" / "models" / m / "cases"
+        want += sorted(p.resolve() for p in pkg.glob("cross_validation*.toml"))
+    assert [f.resolve() for f in files] == want and len(want) >= 3
     cases = check.load_cases(files)
     assert len(cases) >= 30 and len({c["id"] for c in cases}) == len(cases)
 

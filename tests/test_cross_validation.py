@@ -42,7 +42,9 @@ def test_engine_against_reference(case, reference):
     got = {k: metrics.get_metric(m, k, sc.model) for k in case["tolerance"]}
     failures = {k: (got[k], tol) for k, tol in case["tolerance"].items() if not (got[k] <= tol)}
     assert not failures, f"outside tolerance (value, tolerance): {failures}; measured before: {case['measured']}"
-    # something happened: the robot really turned (or fell), as the reference did
-    h = sc.spec.role("heading")
-    turned = abs(tr[h][-1] - tr[h][0])
-    assert turned > 0.5 * abs(ref[h][-1] - ref[h][0]) > (0.3 if expect == "end" else 0.01)
+    # something happened: the robot really turned (or fell), the bicycle really weaved, as the
+    # reference did (harness.check.moved: the same rule as `gyrowheel check`)
+    from gyrowheel.harness.check import moved
+
+    why = moved(tr, ref, expect, sc.spec)
+    assert why is None, why

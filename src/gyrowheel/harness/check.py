@@ -164,6 +164,30 @@ def _ok(v, tol) -> bool:
     return v is not None and v <= tol  # NaN compares False: a failure
 
 
+TURN_MIN_RAD = 0.3  # a heading turn that shows the run did something (0.01 for a run that stops at an event)
+SWING_MIN_RAD = 0.05  # else a lean swing, peak to peak (a bicycle running straight: its weave)
+
+
+def moved(tr, ref, expect: str, spec) -> str | None:
+    """None when the case tests something and the run did it too, else why not: the reference's
+    heading turned more than TURN_MIN_RAD (0.01 rad for a run that stops at an event) and the
+    run's at least half of it; or, where the heading hardly turns (the bicycle on its straight
+    runs), the reference's lean swung more than SWING_MIN_RAD peak to peak and the run's at
+    least half of it."""
+    heading, lean = spec.role("heading"), spec.role("lean")
+    need = TURN_MIN_RAD if expect == "end" else 0.01
+    if heading:
+        turned, ref_turned = abs(tr[heading][-1] - tr[heading][0]), abs(ref[heading][-1] - ref[heading][0])
+        if ref_turned > need:
+            return None if turned > 0.5 * ref_turned else f"turned {turned:.3g} rad, the reference {ref_turned:.3g} rad"
+    if lean:
+        swing, ref_swing = float(np.ptp(tr[lean])), float(np.ptp(ref[lean]))
+        if ref_swing > SWING_MIN_RAD:
+            return None if swing > 0.5 * ref_swing else f"{lean} swung {swing:.3g} rad, the reference {ref_swing:.3g} rad"
+    return (f"the reference turned less than {need:g} rad and its lean swung less than {SWING_MIN_RAD:g} rad: "
+            "the case tests nothing")
+
+
 def run_case(case: dict, reference, targets: dict | None = None) -> CaseResult:
     """One case; ``reference(scenario_name, horizon)`` returns the cached reference Trajectory;
     ``targets``: the user's accuracy targets over the model's (the accurate verdict)."""
@@ -203,18 +227,9 @@ def run_case(case: dict, reference, targets: dict | None = None) -> CaseResult:
     bad = [k for k, d in r.values.items() if not d["ok"]]
     if bad:
         problems.append("outside tolerance: " + ", ".join(bad))
-    # something happened: the heading turned (a model without one: the lean swung), in the run as
-    # in the reference, and the case itself tests something
-    heading = sc.spec.role("heading")
-    col = heading or sc.spec.role("lean")
-    if heading:
-        turned, ref_turned = abs(tr[col][-1] - tr[col][0]), abs(ref[col][-1] - ref[col][0])
-    else:
-        turned, ref_turned = float(np.ptp(tr[col])), float(np.ptp(ref[col]))
-    if not turned > 0.5 * ref_turned:
-        problems.append(f"turned {turned:.3g} rad, the reference {ref_turned:.3g} rad")
-    if not ref_turned > (0.3 if expect == "end" else 0.01):  # the case itself must test something
-        problems.append(f"the reference turned only {ref_turned:.3g} rad: the case tests nothing")
+    why = moved(tr, ref, expect, sc.spec)
+    if why:
+        problems.append(why)
     stale = [k for k, tol in case["tolerance"].items() if k not in measured or not measured[k] <= tol]
     if stale:
         problems.append("the file's measurement is missing or already outside the tolerance: " + ", ".join(stale))

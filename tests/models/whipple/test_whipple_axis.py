@@ -113,7 +113,10 @@ def test_compare_and_report_on_the_bicycle(tmp_path, capsys):
     import json
 
     doc = json.loads((out / "compare.json").read_text())
-    assert [e["engine"] for e in doc["engines"]] == ["kane"]  # the engines that build the bicycle (issue 20: more)
+    from gyrowheel import engines as _engines
+
+    builds = [n for n in _engines.names() if _engines.spec(n).builds("whipple") and _engines.is_available(n)[0]]
+    assert [e["engine"] for e in doc["engines"]] == builds and "kane" in builds  # every engine that builds it
     m = doc["engines"][0]["metrics"]
     assert 1e-12 < m["err_lean_max"] == m["err_roll_max"] < 1e-4
     assert main(["report", str(tmp_path), "--out", str(tmp_path / "rep")]) == 0
