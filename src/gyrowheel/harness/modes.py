@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..models.gyrover.linear import pair_square, reduced
-from ..output import OutputDir, savefig, write_file
+from ..output import OutputDir, write_file
 from ..provenance import provenance
 from ..scenarios import Scenario, from_dict
 from .drawing import plain
@@ -449,13 +449,31 @@ def _plot_style(res: dict) -> str:
         return "pair"
 
 
+def _boundary_lines(ax, res: dict, key: str, unit: str) -> None:
+    """The reference's stability boundaries as vertical lines, each named in the legend and
+    above the axes (outside the data) at its value."""
+    for b in res["boundaries"]:
+        nm = b.get("name") or "stability boundary"
+        side = b.get("unstable_side")
+        what = f"{nm} (reference): {key} = {b['value']:.4g}" + (f" {unit}" if unit else "")
+        if side in ("below", "above"):
+            what += f", unstable {side}"
+        ax.axvline(b["value"], color="0.3", lw=1.0, ls=":", label=what, zorder=2)
+        ax.annotate(f"{nm}\n{b['value']:.4g}" + (f" {unit}" if unit else ""), xy=(b["value"], 1.0),
+                    xycoords=("data", "axes fraction"), xytext=(0, 3), textcoords="offset points",
+                    va="bottom", ha="center", fontsize=7, color="0.2", annotation_clip=False)
+
+
 def _modes_plot_branches(res: dict, path, plt) -> Path:
     """Every named mode as its own branch: real part solid, imaginary part dashed (|Im|, for the
     oscillatory ones), the boundaries as labelled vertical lines: Meijaard et al. (2007), fig. 3."""
+    from .drawing import key_label, key_unit
+    from .drawing import save as _save
+
     key = res["key"]
     vals = np.array(res["values"])
     names = list(dict.fromkeys(r["mode"] for r in res["reference_rows"] if r["mode"]))
-    fig, ax = plt.subplots(figsize=(8.0, 5.2))
+    fig, ax = plt.subplots(figsize=(10.5, 5.6), layout="constrained")
     for i, nm in enumerate(names):
         re = np.full(len(vals), np.nan)
         im = np.full(len(vals), np.nan)
@@ -468,35 +486,28 @@ def _modes_plot_branches(res: dict, path, plt) -> Path:
         if np.isfinite(im).any() and not nm.endswith("-"):
             ax.plot(vals, im, "--", color=color, lw=1.2, label=f"{nm.rstrip('+')}: imaginary part")
     ax.axhline(0.0, color="0.5", lw=0.8)
-    ymin, ymax = ax.get_ylim()
-    for b in res["boundaries"]:
-        ax.axvline(b["value"], color="0.3", lw=0.8, ls=":")
-        ax.text(b["value"], ymax, f" {b.get('name', 'boundary')} {b['value']:.4g}", rotation=90, va="top",
-                ha="right", fontsize=7, color="0.2")
-    unit = "m/s" if key == "initial.v" else ""
-    ax.set_xlabel(f"{key} [{unit}]" if unit else key)
-    ax.set_ylabel("eigenvalue [1/s]")
-    ax.set_title(f"eigenvalues about the {res['about']} motion: {plain(res['scenario'].get('name', ''))}")
-    ax.legend(fontsize=7, ncol=2, loc="lower left")
+    _boundary_lines(ax, res, key, key_unit(key))
+    ax.set_xlabel(key_label(key))
+    ax.set_ylabel("eigenvalue: real part [1/s], imaginary part [rad/s]")
+    ax.set_title(f"eigenvalues about the {res['about']} motion: {plain(res['scenario'].get('name', ''))}",
+                 pad=30 if res["boundaries"] else 6)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    try:
-        savefig(fig, path, dpi=130)
-    finally:
-        plt.close(fig)
-    return Path(path)
+    return _save(fig, Path(path), dpi=130)
 
 
 def modes_plot(res: dict, path) -> Path:
     """Real and imaginary parts of the eigenvalues against the swept value, in the style of the
     bicycle benchmark's eigenvalue-vs-speed figure (Meijaard et al. 2007, fig. 3): reference
     branches as lines (solid: real part, dashed: imaginary part), engine estimates as markers,
-    reference boundaries as vertical lines."""
+    reference boundaries as vertical lines named in the legend; the legend beside the axes."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .drawing import key_label, key_unit
+    from .drawing import save as _save
     from .plots import _engine_style
 
     key = res["key"]
@@ -504,7 +515,7 @@ def modes_plot(res: dict, path) -> Path:
     if _plot_style(res) == "modes":
         return _modes_plot_branches(res, path, plt)
     ref = [r for r in res["reference_rows"] if r["mode"] in ("nutation+", "nutation-", "fall", "recovery")]
-    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    fig, ax = plt.subplots(figsize=(10.0, 5.2), layout="constrained")
     # the pair as two branches: the larger real part / the positive imaginary part
     re_hi = np.full(len(vals), np.nan)
     re_lo = np.full(len(vals), np.nan)
@@ -519,8 +530,7 @@ def modes_plot(res: dict, path) -> Path:
     ax.plot(vals, re_lo, "k-", lw=1.8)
     ax.plot(vals, im_hi, "k--", lw=1.4, label="reference: imaginary part")
     ax.axhline(0.0, color="0.6", lw=0.8)
-    for b in res["boundaries"]:
-        ax.axvline(b["value"], color="0.4", lw=0.8, ls=":")
+    _boundary_lines(ax, res, key, key_unit(key))
     markers = "osD^v<>"
     for i, e in enumerate(sorted({r["engine"] for r in res["engine_rows"]})):
         st = _engine_style(e)
@@ -535,13 +545,10 @@ def modes_plot(res: dict, path) -> Path:
                 ms=5, label=f"{e}: real part")
         ax.plot(x, [r["im"] if r["im"] > 0 else math.nan for r in er], ls="none", marker=markers[i % len(markers)], color=color, ms=3.5,
                 alpha=0.8, label=f"{e}: imaginary part")
-    ax.set_xlabel(key)
-    ax.set_ylabel("eigenvalue (rad/s)")
-    ax.set_title(f"modes about the {res['about']} motion: {plain(res['scenario'].get('name', ''))}")
-    ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    try:
-        savefig(fig, path, dpi=130)
-    finally:
-        plt.close(fig)
-    return Path(path)
+    ax.set_xlabel(key_label(key))
+    ax.set_ylabel("eigenvalue: real part [1/s], imaginary part [rad/s]")
+    ax.set_title(f"modes about the {res['about']} motion: {plain(res['scenario'].get('name', ''))}",
+                 pad=30 if res["boundaries"] else 6)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    ax.grid(alpha=0.3)
+    return _save(fig, Path(path), dpi=130)

@@ -13,8 +13,8 @@ import numpy as np  # noqa: E402
 
 from .. import metrics as mx  # noqa: E402
 from ..output import mkdirs  # noqa: E402
-from .drawing import (REFERENCE_STYLE, plain, _contact_path, _headroom, _period_guess, _save,  # noqa: E402
-                            draw_series, engine_style, zoom_inset)
+from .drawing import (REFERENCE_STYLE, _contact_path, _save, draw_series, engine_style,  # noqa: E402
+                      figure_legend, path_figure, plain, time_cell)
 
 __all__ = ["overlay_plots", "work_precision_plots", "fit_order", "plot_order"]
 
@@ -47,22 +47,13 @@ def plot_order(ref, trajs: dict) -> list:
     return sorted(trajs.items(), key=err)
 
 
-def _time_panel(a, ref, items, col, scale, ylabel):
+def _time_series(ref, items, col, scale):
     series = [(ref.t, scale(ref[col]), dict(REFERENCE_STYLE), REF_LABEL)]
-    series += [(tr.t, scale(tr[col]), _engine_style(n), n) for n, tr in items]
-    dense = False
-    for i, (t, y, st, lab) in enumerate(series):
-        dense |= draw_series(a, t, y, st, lab, markers=14, marker_offset=i, band=(i == 0))
-    a.set_ylabel(ylabel)
-    a.grid(alpha=0.3)
-    per = _period_guess(ref.t, scale(ref[col]))
-    t1 = ref.t[-1]
-    if dense or math.isfinite(per):
-        w = 3 * per if math.isfinite(per) and per < 0.3 * t1 else 0.05 * t1
-        _headroom(a)
-        zoom_inset(a, series, (max(ref.t[0], t1 - w), t1), bounds=(0.6, 0.55, 0.38, 0.42),
-                   title="the last periods, every sample")
-    a.legend(loc="upper left", fontsize=7)
+    return series + [(tr.t, scale(tr[col]), _engine_style(n), n) for n, tr in items]
+
+
+def _entries(items):
+    return [(REF_LABEL, dict(REFERENCE_STYLE))] + [(n, _engine_style(n)) for n, _ in items]
 
 
 def overlay_plots(ref, trajs: dict, out_dir, scenario: str) -> list[Path]:
@@ -78,41 +69,43 @@ def overlay_plots(ref, trajs: dict, out_dir, scenario: str) -> list[Path]:
     angles = [(c, f"{role} {c} [deg]") for c, role in ((lean, "lean"), (heading, "heading")) if c]
 
     if angles:
-        fig, ax = plt.subplots(len(angles), 1, figsize=(11, 4 * len(angles)), sharex=True, squeeze=False)
-        ax = ax[:, 0]
-        for a, (c, lab) in zip(ax, angles):
-            _time_panel(a, ref, items, c, np.degrees, lab)
-        ax[-1].set_xlabel("time t [s]")
+        fig = plt.figure(figsize=(11, 4.0 + 4.4 * len(angles)), layout="constrained")
+        gs = fig.add_gridspec(len(angles), 1, height_ratios=[1.7] + [1.0] * (len(angles) - 1))
+        cells = [time_cell(fig, gs[k], _time_series(ref, items, c, np.degrees), lab)
+                 for k, (c, lab) in enumerate(angles)]
+        figure_legend(fig, _entries(items), envelope=any(c.envelope for c in cells),
+                      window=any(c.zoom is not None for c in cells), ncol=4)
         fig.suptitle(f"{scenario}: {' and '.join(lab.split()[0] for _, lab in angles)}, every engine on the "
                      "reference (grey)")
         paths.append(_save(fig, out / "overlay_lean_heading.png"))
 
     if path:
-        fig, a = plt.subplots(figsize=(8, 8))
+        fig, a, z, lg = path_figure(figsize=(12, 8))
         _contact_path(a, [(ref, dict(REFERENCE_STYLE), REF_LABEL)] + [(tr, _engine_style(n), n) for n, tr in items],
-                      cols=path, labels=(f"{path[0]} (along a_x) [m]", f"{path[1]} (along a_y) [m]"))
-        a.set_title(f"{scenario}: contact path ({path[0]}, {path[1]}), every engine on the reference (grey)")
+                      cols=path, labels=(f"{path[0]} (along a_x) [m]", f"{path[1]} (along a_y) [m]"), zoom_ax=z,
+                      legend_ax=lg)
+        a.set_title(f"{scenario}: contact path ({path[0]}, {path[1]}),\nevery engine on the reference (grey)")
         paths.append(_save(fig, out / "overlay_contact_path.png"))
 
     panels = [(c, f"|{role} error| [rad]") for c, role in ((lean, "lean"), (heading, "heading")) if c]
     if path:
         panels.append(("path", "contact path error [m]"))
-    fig, ax = plt.subplots(max(1, len(panels)), 1, figsize=(11, 10 if len(panels) == 3 else 3.5 * max(1, len(panels))),
-                           sharex=True, squeeze=False)
+    fig, ax = plt.subplots(max(1, len(panels)), 1, figsize=(11, 10.5 if len(panels) == 3 else 4 * max(1, len(panels))),
+                           sharex=True, squeeze=False, layout="constrained")
     ax = ax[:, 0]
     floor = 1e-17
+    binned = False
     for i, (name, tr) in enumerate(items):
         es = mx.error_series(tr, ref)
         st = _engine_style(name)
         for a, (c, _) in zip(ax, panels):
-            draw_series(a, es["t"], np.abs(es[c]) + floor, st, name, log=True, markers=12, marker_offset=i)
+            binned |= draw_series(a, es["t"], np.abs(es[c]) + floor, st, name, log=True, markers=12, marker_offset=i)
     for a, (_, lab) in zip(ax, panels):
-        a.set_ylabel(lab)
+        a.set_ylabel(lab + ("\nmax per time bin" if binned else ""))
     ax[-1].set_xlabel("time t [s]")
     for a in ax:
         a.grid(alpha=0.3, which="both")
-        if trajs:
-            a.legend(loc="lower right", fontsize=7, ncol=2)
+    figure_legend(fig, [(n, _engine_style(n)) for n, _ in items], ncol=4)
     fig.suptitle(f"{scenario}: |engine - reference| over time, log axes\n"
                  "(engines that agree to roundoff overlap: told apart by line style and marker)")
     paths.append(_save(fig, out / "overlay_errors.png"))
@@ -135,7 +128,8 @@ def _drift_plot(ref, items, out: Path, scenario: str) -> Path:  # scenario: alre
     invs = {tr.meta.get("invariant", "jacobi") for _, tr, _, _ in runs}
     names = mx.invariant_names(ref)
     iname = "; ".join(names.get(i, i) for i in sorted(invs))
-    fig, ax = plt.subplots(2 if driven else 1, 1, figsize=(11, 8 if driven else 5.5), sharex=True, squeeze=False)
+    fig, ax = plt.subplots(2 if driven else 1, 1, figsize=(11, 8.5 if driven else 6), sharex=True, squeeze=False,
+                           layout="constrained")
     ax = ax[:, 0]
     floor = 1e-17
     for i, (n, tr, st, lab) in enumerate(runs):
@@ -145,11 +139,13 @@ def _drift_plot(ref, items, out: Path, scenario: str) -> Path:  # scenario: alre
         draw_series(ax[0], tr.t, rel + floor, st, lab, log=True, markers=12, marker_offset=i)
         if driven and wc[n] is not None:
             draw_series(ax[1], tr.t, np.abs(wc[n]["corrected"]) + floor, st, lab, log=True, markers=12, marker_offset=i)
+    entries = [(lab, st) for _, _, st, lab in runs]
     if driven:
         w = wc["reference"]
         if w is not None:
-            ax[0].semilogy(w["t"], np.abs(w["work"]) + floor, color="k", lw=0.8, linestyle=(0, (1, 2)),
-                           label="|W(t)| / |I(0)|: work of inputs and friction", zorder=6)
+            wst = dict(color="k", lw=0.8, linestyle=(0, (1, 2)), zorder=6)
+            ax[0].semilogy(w["t"], np.abs(w["work"]) + floor, **wst)
+            entries.append(("|W(t)| / |I(0)|: work of inputs and friction", wst))
         ax[0].set_ylabel("raw |I(t) - I(0)| / |I(0)|")
         ax[1].set_ylabel("work-corrected\n|I(t) - I(0) - W(t)| / |I(0)|")
         ax[0].set_title(f"{scenario}: the invariant is driven (inputs or friction do work W): raw change, "
@@ -157,12 +153,10 @@ def _drift_plot(ref, items, out: Path, scenario: str) -> Path:  # scenario: alre
     else:
         ax[0].set_ylabel("|I(t) - I(0)| / |I(0)|")
         ax[0].set_title(f"{scenario}: drift of the conserved invariant (no input or friction does work)")
-    ax[-1].set_xlabel("time t [s]")
+    ax[-1].set_xlabel("time t [s]\n" f"I = {iname}; values below 1e-16 are roundoff (floor 1e-17 added to draw zeros)")
     for a in ax:
         a.grid(alpha=0.3, which="both")
-        a.legend(loc="lower right", fontsize=7, ncol=2)
-    fig.text(0.01, 0.005, f"I = {iname}; values below 1e-16 are roundoff (floor 1e-17 added to draw zeros)",
-             fontsize=8)
+    figure_legend(fig, entries, ncol=4)
     return _save(fig, out / "overlay_invariant_drift.png")
 
 
@@ -243,7 +237,7 @@ def work_precision_plots(table, out_dir, metric: str = "err_lean_max") -> list[P
         for r in rows:
             series.setdefault((r["engine"], r["variant"], r["knob"]), []).append(r)
         styles = _series_styles(series)
-        fig, a = plt.subplots(figsize=(9, 6.5))
+        fig, a = plt.subplots(figsize=(12, 6.5), layout="constrained")
         for (engine, variant, knob), rs in sorted(series.items()):
             ok = [m for m in rs if not m.get("note") and np.isfinite(m.get(metric, np.nan))
                   and np.isfinite(m.get("wall_per_sim_s_median", np.nan))]
@@ -255,11 +249,12 @@ def work_precision_plots(table, out_dir, metric: str = "err_lean_max") -> list[P
         a.set_xlabel("wall time per simulated second [s]")
         a.set_ylabel(_METRIC_LABEL.get(metric, metric))
         a.grid(alpha=0.3, which="both")
-        a.legend(loc="best", fontsize=7)
-        a.set_title(f"work-precision, {hz}: error against cost (lower left is better)")
+        if a.lines:
+            a.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, borderaxespad=0.0)
+        a.set_title(f"work-precision, {plain(hz)}: error against cost (lower left is better)")
         paths.append(_save(fig, out / f"work_precision_{tag}.png"))
 
-        fig, ax = plt.subplots(1, 2, figsize=(13, 5.5))
+        fig, ax = plt.subplots(1, 2, figsize=(13, 7.5), layout="constrained")
         for (engine, variant, knob), rs in sorted(series.items()):
             ok = [m for m in rs if not m.get("note") and np.isfinite(m.get(metric, np.nan))]
             pts = sorted((m["knob_value"], m[metric]) for m in ok)
@@ -275,10 +270,10 @@ def work_precision_plots(table, out_dir, metric: str = "err_lean_max") -> list[P
         for a in ax:
             a.set_ylabel(_METRIC_LABEL.get(metric, metric))
             a.grid(alpha=0.3, which="both")
-            if a.lines:
-                a.legend(loc="best", fontsize=7)
+            if a.lines:  # below the axes: outside the data
+                a.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=7, ncol=1, borderaxespad=0.0)
         ax[0].set_title("time steppers: error against step (slope over the 3 finest steps)")
         ax[1].set_title("error-controlled integrators: error against rtol")
-        fig.suptitle(f"convergence, {hz}")
+        fig.suptitle(f"convergence, {plain(hz)}")
         paths.append(_save(fig, out / f"convergence_{tag}.png"))
     return paths

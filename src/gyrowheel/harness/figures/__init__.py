@@ -14,11 +14,11 @@ import math
 from pathlib import Path
 
 import matplotlib.pyplot as plt
-import numpy as np
 
 from ...output import mkdirs
 from ...trajectory import Trajectory
-from ..drawing import REFERENCE_STYLE, contact_path, engine_style, invariant_panel, panel, save, title
+from ..drawing import (REFERENCE_STYLE, contact_path, engine_style, figure_legend, invariant_panel, path_figure, save,
+                       time_cell, title)
 
 __all__ = ["model_figures", "generic_figures", "figures_module"]
 
@@ -79,29 +79,30 @@ def generic_figures(traj: Trajectory, out_dir, prefix: str = "", reference: Traj
         s = [(r.t, r[col], dict(REFERENCE_STYLE), "reference (Kane, rtol 1e-12)") for r in refs]
         return s + [(traj.t, traj[col], est, lab)]
 
+    entries = [("reference (Kane, rtol 1e-12)", dict(REFERENCE_STYLE)) for _ in refs] + [(lab, est)]
     for k, (cols, what) in enumerate(((traj.coordinates, "coordinates"), (traj.speeds, "speeds"))):
         n = len(cols) + (k == 1)
         nc = min(3, max(1, n))
         nr = math.ceil(n / nc)
-        fig, ax = plt.subplots(nr, nc, figsize=(5 * nc, 3.4 * nr), sharex=True, squeeze=False)
-        flat = list(ax.flat)
-        for a, c in zip(flat, cols):
-            panel(a, traj.t, ser(c), f"{c} [{_unit(traj, c)}]" if _unit(traj, c) else c)
+        fig = plt.figure(figsize=(5.2 * nc, 3.9 * nr + 0.8), layout="constrained")
+        gs = fig.add_gridspec(nr, nc)
+        cells = []
+        for j, c in enumerate(cols):
+            cells.append(time_cell(fig, gs[j // nc, j % nc], ser(c), f"{c} [{_unit(traj, c)}]" if _unit(traj, c) else c))
         if k == 1:
-            invariant_panel(flat[len(cols)], [(r, dict(REFERENCE_STYLE), "reference") for r in refs] + [(traj, est, lab)])
-        for a in flat[n:]:
-            a.set_visible(False)
-        for a in ax[-1]:
-            a.set_xlabel("time t [s]")
-        flat[0].legend(loc="upper left", fontsize=7)
+            a = fig.add_subplot(gs[len(cols) // nc, len(cols) % nc])
+            invariant_panel(a, [(r, dict(REFERENCE_STYLE), "reference") for r in refs] + [(traj, est, lab)])
+            a.set_xlabel("time t [s]", fontsize=9)
+        figure_legend(fig, entries, envelope=any(c.envelope for c in cells),
+                      window=any(c.zoom is not None for c in cells), ncol=4)
         fig.suptitle(title(traj, f"Fig. {k + 1}: the {what} of the model {model!r}"))
         paths.append(save(fig, out / f"{prefix}fig{k + 1}_{what}.png"))
     spec = models.get(model) if model in models.MODELS else None
     path = spec.role("path") if spec is not None else None
     if path:
-        fig, a = plt.subplots(figsize=(7, 7))
+        fig, a, z, lg = path_figure()
         contact_path(a, [(r, dict(REFERENCE_STYLE), "reference (Kane, rtol 1e-12)") for r in refs] + [(traj, est, lab)],
-                     cols=path, labels=(f"{path[0]} [m]", f"{path[1]} [m]"))
+                     cols=path, labels=(f"{path[0]} [m]", f"{path[1]} [m]"), zoom_ax=z, legend_ax=lg)
         a.set_title(title(traj, f"Fig. 3: the ground path ({path[0]}, {path[1]})"))
         paths.append(save(fig, out / f"{prefix}fig3_path.png"))
     return paths
