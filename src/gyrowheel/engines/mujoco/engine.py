@@ -1,9 +1,11 @@
-"""MuJoCo engine: the robot as a kinematic chain with one soft frictional contact at the rim.
+"""MuJoCo engine: the robot as a kinematic chain with one soft frictional contact at the rim; the
+Whipple bicycle as a chain with two (model ``whipple``).
 
-Model: ``model.py`` (MJCF generated from Params); state conversion: ``mapping.py``; the
-stepper (``mujoco.rollout`` in chunks, all steps in C): ``sim.py``. Every default below was
-chosen by measurement (bench/mujoco_study.py); the reasons are in docs/engines/mujoco.md
-("Settings"), which each help line points to.
+Per model (``gyrover/``, ``whipple/``): ``build.py`` (MJCF generated from the model's Params);
+state conversion: ``mapping.py``; the stepper (``mujoco.rollout`` in chunks, all steps in C):
+``sim.py``. Every default below was chosen by measurement (bench/mujoco_study.py for the robot);
+the reasons are in docs/engines/mujoco.md ("Settings"; the bicycle's in "The bicycle"), which each
+help line points to.
 """
 
 from __future__ import annotations
@@ -13,8 +15,8 @@ import math
 from ...contract import EngineSpec, SettingsError
 from ...settings import Setting
 
-__all__ = ["ENGINE", "SETTINGS", "model_options", "parse_solref", "parse_solimp", "AUTO_TIMECONST",
-           "AUTO_TIMECONST_OTHER", "INTEGRATORS"]
+__all__ = ["ENGINE", "SETTINGS", "model_options", "whipple_options", "parse_solref", "parse_solimp",
+           "AUTO_TIMECONST", "AUTO_TIMECONST_OTHER", "INTEGRATORS", "WHIPPLE_KNOBS"]
 
 DOC = "docs/engines/mujoco.md"
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler", "discrete")
@@ -23,6 +25,9 @@ INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler", "discrete")
 AUTO_TIMECONST = {"RK4": 1.0}
 AUTO_TIMECONST_OTHER = 2.0
 SOLIMP_DEFAULT = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+# the bicycle's solimp (auto): d = 0.99 (its leak keeps both heavily loaded rims on the floor; docs
+# "The bicycle"); the robot's is SOLIMP_DEFAULT
+WHIPPLE_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
 
 
 def _numbers(value, n_max: int) -> tuple:
@@ -73,6 +78,14 @@ def parse_solimp(value) -> tuple:
     return solimp
 
 
+def _solimp_or_auto(value):
+    """auto (the model's own default: SOLIMP_DEFAULT for the robot, WHIPPLE_SOLIMP for the bicycle)
+    or a solimp."""
+    if isinstance(value, str) and value.strip().lower() == "auto":
+        return "auto"
+    return parse_solimp(value)
+
+
 def _h(text: str, anchor: str) -> str:
     return f"{text} (study: {DOC}#{anchor})"
 
@@ -99,8 +112,10 @@ SETTINGS = {
                                        "solref) or numbers", "solref"), str, parse_fn=_solref_or("same")),
     "preload": Setting(3e4, _h("N pressing the rim into the floor along the contact normal (0 = off)",
                                "preload"), float, minimum=0.0),
-    "solimp": Setting(SOLIMP_DEFAULT, _h("contact (and pitch constraint) solimp d0,dwidth,width,midpoint,"
-                                         "power", "solimp"), tuple, parse_fn=parse_solimp),
+    "solimp": Setting("auto", _h("contact (and pitch constraint) solimp d0,dwidth,width,midpoint,power (missing "
+                                 "trailing values at 0.9999,0.9999,0.001,0.5,2); auto: the robot's 0.9999,0.9999, "
+                                 f"the bicycle's 0.99,0.99 ({DOC}#the-bicycle)", "solimp"), str,
+                      parse_fn=_solimp_or_auto),
     "refsafe": Setting(False, _h("MuJoCo's refsafe flag (timeconst >= 2 dt)", "solref"), bool),
     "condim": Setting(3, _h("contact dimension", "condim"), int, choices=(3, 4, 6)),
     "friction": Setting(5.0, _h("sliding friction coefficient of the pair", "friction"), float, positive=True),
@@ -145,7 +160,8 @@ def model_options(settings: dict) -> dict:
         "warmstart": bool(s["warmstart"]), "island": bool(s["island"]),
         "rim": s["rim"], "rim_halfwidth": s["rim_halfwidth"], "condim": s["condim"],
         "friction": s["friction"], "solref": solref, "solreffriction": same_or("solreffriction"),
-        "solimp": s["solimp"], "pitch_solref": same_or("pitch_solref"), "preload": float(s["preload"]),
+        "solimp": SOLIMP_DEFAULT if s["solimp"] == "auto" else s["solimp"], "pitch_solref": same_or("pitch_solref"),
+        "preload": float(s["preload"]),
         "rotor": s["rotor"], "rotor_kv": s["rotor_kv"],
         "rotor_armature": s["rotor_armature"], "rotor_rate": s["rotor_rate"],
         "tilt_armature": s["tilt_armature"], "tilt_omega": s["tilt_omega"],
@@ -153,7 +169,32 @@ def model_options(settings: dict) -> dict:
     }
 
 
+def _solref(s: dict):
+    """The contact's solref: auto = 1 dt with RK4, 2 dt otherwise; or the numbers given."""
+    if s["solref"] == "auto":
+        return (AUTO_TIMECONST.get(s["integrator"], AUTO_TIMECONST_OTHER) * s["dt"], 1.0)
+    return s["solref"]
+
+
+def whipple_options(settings: dict) -> dict:
+    """The bicycle's MJCF options of the effective settings (whipple/build.py: OPTIONS)."""
+    s = settings
+    return {
+        "timestep": s["dt"], "integrator": s["integrator"], "cone": s["cone"], "impratio": s["impratio"],
+        "noslip_iterations": s["noslip_iterations"], "tolerance": s["tolerance"], "iterations": s["iterations"],
+        "solver": s["solver"], "refsafe": bool(s["refsafe"]), "warmstart": bool(s["warmstart"]),
+        "island": bool(s["island"]), "rim": s["rim"], "rim_halfwidth": s["rim_halfwidth"], "condim": s["condim"],
+        "friction": s["friction"], "solref": _solref(s),
+        "solreffriction": None if s["solreffriction"] == "same" else s["solreffriction"],
+        "solimp": WHIPPLE_SOLIMP if s["solimp"] == "auto" else s["solimp"],
+    }
+
+
 def build(scenario, settings: dict):
+    if getattr(scenario, "model", "gyrover") == "whipple":
+        from .whipple.sim import MujocoWhippleStepper
+
+        return MujocoWhippleStepper(scenario, settings, whipple_options(settings))
     from .gyrover.sim import MujocoStepper
 
     if settings["chain"] == "ball" and settings["rotor"] == "servo" and scenario.params.has_rotor:
@@ -168,6 +209,17 @@ GYROVER_BUILD = ('chain', 'rim', 'rim_halfwidth', 'rotor', 'rotor_kv', 'rotor_ar
 ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
 GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
 
+# how the engine builds the bicycle (docs/engines/mujoco.md "The bicycle"); the contact's own
+# parameters (solref, solimp, friction, condim, cone, ...) are the engine's knobs, shared (solimp
+# auto: the bicycle's WHIPPLE_SOLIMP). The two rim knobs have the robot's defaults, so that a
+# model-less schema (EngineSpec.schema(), every model's knobs merged) is the same for both.
+B = "the-bicycle"
+WHIPPLE_KNOBS = {
+    "rim": Setting("ellipsoid", _h("both wheels' contact geom: ellipsoid (a knife edge) | cylinder", B), str,
+                   choices=("ellipsoid", "cylinder")),
+    "rim_halfwidth": Setting(1e-3, _h("half-width of the rim geoms, m", B), float, positive=True),
+}
+
 
 ENGINE = EngineSpec(
     name="mujoco",
@@ -176,19 +228,25 @@ ENGINE = EngineSpec(
     packages=(("mujoco", "mujoco"),),
     knob="dt",
     settings=ENGINE_KNOBS,
-    model_settings={"gyrover": GYROVER_KNOBS},
+    model_settings={"gyrover": GYROVER_KNOBS, "whipple": WHIPPLE_KNOBS},
+    models=("gyrover", "whipple"),
     build=build,
     doc=DOC,
     style={"color": "C1", "linestyle": "--", "marker": "s"},
     sweep=tuple((name, {"integrator": name}, "dt", (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4))
                 for name in ("RK4", "implicitfast", "implicit", "Euler")),
     shown=("integrator", "solver", "cone", "rotor"),
-    free_rotor=lambda settings: settings["rotor"] == "free",
-    supports=frozenset({"inputs.T1eq", "inputs.T2", "rotor.free"}),
+    free_rotor=lambda settings: settings.get("rotor") == "free",
+    supports=frozenset({"inputs.T1eq", "inputs.T2", "rotor.free", "inputs.T_phi", "inputs.T_delta",
+                        "inputs.T_theta"}),
     description_files={
         "models/gyrover/mjcf/gyrowheel.xml": "gyrowheel.engines.mujoco.gyrover.build:robot_xml",
         "models/gyrover/mjcf/scene.xml": "gyrowheel.engines.mujoco.gyrover.build:scene_xml",
+        "models/whipple/mjcf/bicycle.xml": "gyrowheel.engines.mujoco.whipple.build:bicycle_xml",
+        "models/whipple/mjcf/scene.xml": "gyrowheel.engines.mujoco.whipple.build:scene_xml",
     },
-    mapping_roundtrip={"gyrover": "gyrowheel.engines.mujoco.gyrover.mapping:roundtrip_error"},
-    bodies={"gyrover": "gyrowheel.engines.mujoco.gyrover.bodies:read_bodies"},
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.mujoco.gyrover.mapping:roundtrip_error",
+                       "whipple": "gyrowheel.engines.mujoco.whipple.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.mujoco.gyrover.bodies:read_bodies",
+            "whipple": "gyrowheel.engines.mujoco.whipple.bodies:read_bodies"},
 )

@@ -1,0 +1,208 @@
+"""The bicycle's state row <-> MuJoCo qpos/qvel: the only place where this engine converts its states.
+
+The chain (``build.py``): the rear frame carries three slides and the hinges yaw, roll, pitch
+(in this order, each about its axis as turned by the earlier ones, which is Meijaard's
+R_B = Rz(yaw) Rx(roll) Ry(pitch)); the rear wheel, the front frame (steer) and the front wheel
+are hinged below it::
+
+    qpos = [X, Y, Z - rR, yaw, roll, pitch, rear_wheel, steer, front_wheel]      (nq = nv = 9)
+    qvel = d/dt qpos
+
+(X, Y, Z) is the rear wheel centre C_R in MuJoCo's world (x forward, y left, z up), the body's
+qpos0 is the upright reference configuration (C_R at height rR). Meijaard's ground axes
+(x forward, y right, z down) and MuJoCo's differ by a half turn about x:
+
+    p_mujoco = C p_meijaard,   R_mujoco = C R_meijaard C,   C = diag(1, -1, -1)   (:data:`C`)
+
+and every MuJoCo body frame is, at qpos0, parallel to the world's, so a body-fixed vector or
+tensor goes the same way (an inertia tensor's xy and xz products change sign).
+
+``to_engine`` takes the positions from :func:`gyrowheel.models.whipple.geometry.bodies` and the
+velocities from :func:`gyrowheel.models.whipple.kinematics.velocities` (the model's own dependent
+rates: rolling without slip at both wheels); ``from_engine`` reads the angles and the
+independent speeds off the hinges (continuous: the wheel angles are never wrapped) and the rear
+contact point (x, y) as the point a radius below C_R in the rear wheel's plane (the knife edge's
+contact). tests/test_engine_mujoco_whipple.py checks every MuJoCo body pose and velocity against
+geometry.py and kinematics.py at asymmetric states, so that these readings are Meijaard's angles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ....models.whipple import geometry as geo
+from ....models.whipple import kinematics as kin
+
+__all__ = ["C", "NQ", "NV", "QPOS", "to_engine", "from_engine", "poses", "contact_diagnostics", "roll",
+           "steer", "roundtrip_error"]
+
+C = np.diag([1.0, -1.0, -1.0])  # Meijaard's ground axes -> MuJoCo's world axes (a half turn about x)
+NQ = NV = 9
+# qpos (= qvel) index of each joint
+QPOS = {"x": 0, "y": 1, "z": 2, "yaw": 3, "roll": 4, "pitch": 5, "rear_wheel": 6, "steer": 7, "front_wheel": 8}
+_ROW = ("x", "y", "yaw", "roll", "pitch", "steer", "rear_wheel", "front_wheel", "roll_rate", "rear_wheel_rate",
+        "steer_rate")
+
+
+def to_engine(row, params, *, height: float | None = None):
+    """(qpos (9,), qvel (9,)) of one state row (x, y, yaw, roll, pitch, steer, rear_wheel,
+    front_wheel, roll_rate, rear_wheel_rate, steer_rate): the pitch and the yaw, pitch and front
+    wheel rates the model's own (solved from the contact constraints, kinematics.velocities),
+    C_R a radius above the rear contact in the wheel plane (``height``: C_R's height instead,
+    m) moving as it does rolling without slip."""
+    row = np.asarray(row, dtype=float)
+    v = kin.velocities(row, params)
+    c_r = C @ v["C_R"]
+    if height is not None:
+        c_r[2] = height
+    qpos = np.empty(NQ)
+    qpos[0:3] = c_r - np.array([0.0, 0.0, params.rR])
+    yaw_d, roll_d, pitch_d, steer_d, rear_d, front_d = v["rates"]
+    qpos[3:] = (row[2], row[3], v["pitch"], row[6], row[5], row[7])
+    qvel = np.empty(NV)
+    qvel[0:3] = C @ v["v_CR"]
+    qvel[3:] = (yaw_d, roll_d, pitch_d, rear_d, steer_d, front_d)
+    return qpos, qvel
+
+
+def _rear_contact(qpos, params):
+    """(N, 3) Meijaard coordinates of the rear knife edge's contact: rR from C_R along the
+    yawed-and-rolled frame's z (down), the rear wheel's lowest point in its plane."""
+    q = np.atleast_2d(qpos)
+    c_r = (q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C  # C is its own inverse (and symmetric)
+    yaw, roll = q[:, 3], q[:, 4]
+    # Rz(yaw) Rx(roll) (0, 0, 1) = (sin yaw sin roll, -cos yaw sin roll, cos roll)
+    down = np.column_stack([np.sin(yaw) * np.sin(roll), -np.cos(yaw) * np.sin(roll), np.cos(roll)])
+    return c_r + params.rR * down
+
+
+def from_engine(qpos, qvel, params) -> np.ndarray:
+    """State rows (N, 11) of N engine states: the hinge readings (continuous angles), the rear
+    contact point's (x, y) (:func:`_rear_contact`) and the independent speeds (roll, rear wheel
+    and steer rates, the hinges' rates)."""
+    q = np.atleast_2d(qpos)
+    u = np.atleast_2d(qvel)
+    p_r = _rear_contact(q, params)
+    out = np.empty((len(q), 11))
+    out[:, 0], out[:, 1] = p_r[:, 0], p_r[:, 1]
+    for i, name in enumerate(_ROW[2:8], start=2):
+        out[:, i] = q[:, QPOS[name]]
+    out[:, 8] = u[:, QPOS["roll"]]
+    out[:, 9] = u[:, QPOS["rear_wheel"]]
+    out[:, 10] = u[:, QPOS["steer"]]
+    return out
+
+
+def roll(qpos) -> np.ndarray:
+    """The roll angles (rad) of (N, 9) qpos (the fall check)."""
+    return np.atleast_2d(qpos)[:, QPOS["roll"]]
+
+
+def steer(qpos) -> np.ndarray:
+    """The steer angles (rad) of (N, 9) qpos (the domain check)."""
+    return np.atleast_2d(qpos)[:, QPOS["steer"]]
+
+
+# ------------------------------------------------------------------ poses of MuJoCo states (vectorized)
+
+
+def _rot_x(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+
+
+def _rot_y(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+
+def _rot_z(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+
+def _about(d, a):
+    """Rotations (N, 3, 3) by angles a (N,) about the unit vector d (Rodrigues)."""
+    K = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
+    return np.eye(3) + np.sin(a)[:, None, None] * K + (1.0 - np.cos(a))[:, None, None] * (K @ K)
+
+
+def poses(qpos, qvel, params) -> dict:
+    """Meijaard-frame poses and velocities of N engine states, whatever the contacts do (the
+    centre's height and velocity are the engine's own): ``C_R``, ``C_F`` (N, 3) the wheel
+    centres, ``R_B``, ``R_H`` (N, 3, 3), ``v_CR``, ``v_CF`` and ``w_B``, ``w_H``, ``w_R``, ``w_F``
+    (N, 3). The same formulas as geometry.py and kinematics.py, for every row at once and without
+    the rolling constraints (the diagnostics measure how far the engine is from them)."""
+    q = np.atleast_2d(qpos)
+    u = np.atleast_2d(qvel)
+    ix = QPOS
+    ref = geo.bodies(np.zeros(8), params)  # the reference configuration: the chain's fixed offsets
+    S0 = ref["S_ground"] - ref["C_R"]
+    F0 = ref["C_F"] - ref["C_R"]
+    d = ref["S_ground"] - ref["S_top"]
+    d = d / np.linalg.norm(d)
+    c_r = (q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C
+    v_cr = u[:, 0:3] @ C
+    Rz, Rx, Ry = _rot_z(q[:, ix["yaw"]]), _rot_x(q[:, ix["roll"]]), _rot_y(q[:, ix["pitch"]])
+    R_B = Rz @ Rx @ Ry
+    R_H = R_B @ _about(d, q[:, ix["steer"]])
+    ez = np.array([0.0, 0.0, 1.0])
+    x_yaw = Rz[:, :, 0]
+    y_roll = (Rz @ Rx)[:, :, 1]
+    w_B = (u[:, ix["yaw"], None] * ez + u[:, ix["roll"], None] * x_yaw + u[:, ix["pitch"], None] * y_roll)
+    d_w = np.einsum("nij,j->ni", R_B, d)
+    w_H = w_B + u[:, ix["steer"], None] * d_w
+    w_R = w_B + u[:, ix["rear_wheel"], None] * R_B[:, :, 1]
+    w_F = w_H + u[:, ix["front_wheel"], None] * R_H[:, :, 1]
+    S = c_r + np.einsum("nij,j->ni", R_B, S0)
+    C_F = S + np.einsum("nij,j->ni", R_H, F0 - S0)
+    v_s = v_cr + np.cross(w_B, S - c_r)
+    v_cf = v_s + np.cross(w_H, C_F - S)
+    return {"C_R": c_r, "C_F": C_F, "R_B": R_B, "R_H": R_H, "v_CR": v_cr, "v_CF": v_cf, "w_B": w_B, "w_H": w_H,
+            "w_R": w_R, "w_F": w_F}
+
+
+def _lowest(centre, axle, r):
+    """The knife edge's lowest point (N, 3) of a wheel of radius r: its plane's steepest descent
+    from the centre (Meijaard's z is down)."""
+    down = np.array([0.0, 0.0, 1.0])
+    g = down - axle[:, 2:3] * axle
+    n = np.linalg.norm(g, axis=1, keepdims=True)
+    return centre + r * g / np.where(n > 1e-12, n, 1.0)
+
+
+def contact_diagnostics(qpos, qvel, params) -> dict:
+    """Per wheel (``rear_``, ``front_``): ``slip`` (m/s, the horizontal speed of the wheel's
+    material point at its knife edge's lowest point) and ``penetration`` (m, how far that point
+    is below the ground); ``slip`` and ``penetration``: the larger of the two wheels' (the
+    harness's columns)."""
+    P = poses(qpos, qvel, params)
+    out = {}
+    for w, centre, vc, om, R, r in (("rear", P["C_R"], P["v_CR"], P["w_R"], P["R_B"], params.rR),
+                                    ("front", P["C_F"], P["v_CF"], P["w_F"], P["R_H"], params.rF)):
+        low = _lowest(centre, R[:, :, 1], r)
+        v = vc + np.cross(om, low - centre)
+        out[f"{w}_slip"] = np.hypot(v[:, 0], v[:, 1])
+        out[f"{w}_penetration"] = low[:, 2]
+    out["slip"] = np.maximum(out["rear_slip"], out["front_slip"])
+    out["penetration"] = np.maximum(out["rear_penetration"], out["front_penetration"])
+    return out
+
+
+def roundtrip_error(scenario) -> float:
+    """Max abs difference of state rows mapped to qpos/qvel and back: the scenario's initial state
+    and two asymmetric ones (every coordinate and speed nonzero, the roll of both signs; the
+    pitch solved from the contact constraint, models/whipple/scenario.py: roundtrip_states)."""
+    from ....contract import roundtrip_states
+
+    q, u = roundtrip_states(scenario)
+    err = 0.0
+    for i in range(len(q)):
+        row = np.concatenate([q[i], u[i]])
+        qpos, qvel = to_engine(row, scenario.params)
+        back = from_engine(qpos, qvel, scenario.params)[0]
+        err = max(err, float(np.abs(back - row).max()))
+    return err
