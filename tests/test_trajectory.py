@@ -44,8 +44,9 @@ def test_model_files_in_sync_with_parameters(path):
     gens = models.available()
     assert path in gens, f"no generator for {path} in this build"
     committed = (ROOT / path).read_text()
-    fresh = gens[path](DEFAULTS)
-    assert MODEL_FILE_HEADER in "\n".join(fresh.splitlines()[:3])
+    fresh = gens[path](models.default_params(models.model_of(path)))  # each model's own defaults
+    header = MODEL_FILE_HEADER.replace("gyrover", models.model_of(path))
+    assert header in "\n".join(fresh.splitlines()[:3])
     assert committed == fresh, f"{path} drifted from the parameters: run `gyrowheel models`"
 
 
@@ -58,6 +59,6 @@ def test_model_files_follow_parameter_changes(path):
     """A changed parameter changes the generated file (the generator really reads Params)."""
     gens = models.available()
     assert path in gens
-    a = gens[path](DEFAULTS)
-    b = gens[path](DEFAULTS.replace(Mw=1.2345, Rw=0.1789))
-    assert a != b
+    p = models.default_params(models.model_of(path))
+    change = {"gyrover": dict(Mw=1.2345, Rw=0.1789), "whipple": dict(mB=80.5, rR=0.3123)}[models.model_of(path)]
+    assert gens[path](p) != gens[path](p.replace(**change))

@@ -173,7 +173,7 @@ def cmd_models(args) -> int:
                        "parameters)")
     if args.keyframe is not None:
         if not args.out:
-            raise CLIError("--keyframe: only with --out (the repository's models/ keep the keyframe 'paper')")
+            raise CLIError("--keyframe: only with --out (the repository's models/ keep their default scenarios' keyframes)")
         if not _KEYFRAME_NAME.match(args.keyframe):
             raise CLIError(f"--keyframe {args.keyframe!r}: 1 to 64 letters, digits, '_', '.' or '-'")
     sc = None
@@ -221,7 +221,7 @@ def cmd_models(args) -> int:
                   f"the default parameters (scenario {_models_default_scenario(model)})")
         if descriptions.render_kwargs(fn, None, "x"):  # a file with a keyframe
             source += (f", keyframe {keyframe!r} at its initial state" if sc is not None
-                       else f", keyframe {keyframe or 'paper'!r} at the paper's initial state")
+                       else f", the default scenario's initial state as its keyframe")
         written = write_atomic(f, text, parents=True)
         print(f"wrote {written} ({_what(path)}, model {model}): {source}")
     return 0
