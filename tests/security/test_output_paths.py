@@ -65,7 +65,7 @@ def test_an_engine_name_in_a_crafted_result_never_decides_a_path(tmp_path, capsy
     # a trajectory path in a crafted result must lie inside its folder
     doc["engines"][0]["trajectory"] = "../../../../etc/passwd"
     (out / "compare.json").write_text(json.dumps(doc))
-    assert main(["report", str(out), "--out", str(tmp_path / "w" / "rep2")]) == 2
+    assert main(["report", str(out), "--out", str(tmp_path / "w" / "rep2"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "lies outside its folder" in err[0]
 
