@@ -59,7 +59,7 @@ def test_an_engine_name_in_a_crafted_result_never_decides_a_path(tmp_path, capsy
     doc["engines"][0]["engine"] = "../../../../escaped_engine"
     (out / "compare.json").write_text(json.dumps(doc))
     before = _files(tmp_path)
-    assert main(["report", str(out), "--out", str(tmp_path / "w" / "rep")]) == 0
+    assert main(["report", str(out), "--out", str(tmp_path / "w" / "rep"), "--quiet"]) == 0
     new = _files(tmp_path) - before
     assert new and all(p.startswith("w/rep/") for p in new), sorted(new)[:10]
     # a trajectory path in a crafted result must lie inside its folder
