@@ -51,7 +51,10 @@ def _real(v, name: str, *, optional: bool = False, positive: bool = True):
         return None
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
         raise TypeError(f"{name}: expected a number{' or None' if optional else ''}, got {type(v).__name__}")
-    v = float(v)
+    try:
+        v = float(v)
+    except OverflowError:  # an int beyond any float (10**400)
+        raise ValueError(f"{name}: {str(v)[:20]}... is too large for a floating-point number") from None
     if not math.isfinite(v) or (positive and not v > 0):
         raise ValueError(f"{name}: must be a finite{' positive' if positive else ''} number, got {v!r}")
     return v
@@ -120,15 +123,27 @@ def load_scenario(scenario, *, duration: float | None = None):
     return scenarios.coerce(_plain(scenario) if isinstance(scenario, dict) else scenario, duration)
 
 
+def _limits(sc, force) -> None:
+    """The scenario's values against its model's validated ranges, as the CLI checks them: a
+    LimitError (a ValueError naming the value) outside them, or with ``force`` a warning per
+    value; the hard ranges (physically impossible values) hold either way."""
+    import warnings
+
+    for line in sc.check_limits(force=_flag(force, "force")):
+        warnings.warn(line, stacklevel=3)
+
+
 def simulate(scenario, engine: str = "kane", *, duration: float | None = None, sample: float = 1e-3,
              settings: dict | None = None, max_wall_s: float | None = None, controller=None,
-             **engine_settings):
+             force: bool = False, **engine_settings):
     """Run ``engine`` on ``scenario`` and return the Trajectory.
 
     ``settings`` and keyword arguments are the engine's settings (``gyrowheel engines -v`` lists
     them; values or strings), e.g. ``simulate("paper_robot", "mujoco", dt=5e-4)``. ``sample``
     is the output interval (s). The engine refuses a scenario feature it does not support
-    (EngineError) and a missing package (EngineUnavailable) before anything runs.
+    (EngineError) and a missing package (EngineUnavailable) before anything runs. Values outside
+    the model's validated ranges are refused as on the command line (``force=True``: warned about;
+    the hard ranges hold either way).
     """
     from . import engines
 
@@ -139,6 +154,7 @@ def simulate(scenario, engine: str = "kane", *, duration: float | None = None, s
     max_wall_s = _real(max_wall_s, "max_wall_s", optional=True)
     controller = _controller(controller)
     sc = load_scenario(scenario, duration=duration)
+    _limits(sc, force)
     return engines.simulate(engine, sc, st, sample=sample, max_wall_s=max_wall_s, controller=controller)
 
 
@@ -150,7 +166,7 @@ def reference(scenario, *, duration: float | None = None, sample: float = 1e-3):
 
 def compare(scenario, engines=None, *, duration: float | None = None, sample: float = 1e-3,
             settings: dict | None = None, repeats: int = 3, out=None, parents: bool = False, quiet: bool = True,
-            targets: dict | None = None):
+            targets: dict | None = None, force: bool = False):
     """Run the reference and each engine on ``scenario``; a
     :class:`~gyrowheel.harness.compare.Comparison` (``.reference``, ``.results``: one
     ``EngineResult`` per engine with ``status``, ``metrics`` and ``traj``).
@@ -182,6 +198,7 @@ def compare(scenario, engines=None, *, duration: float | None = None, sample: fl
         for i, e in enumerate(engines):
             _name(e, f"engines[{i}]")
     sc = load_scenario(scenario, duration=duration)
+    _limits(sc, force)
     if engines is None:  # as the CLI: every installed engine that runs the scenario
         from . import engines as _engines
 

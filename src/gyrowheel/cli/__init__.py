@@ -80,6 +80,12 @@ def installed_version(dist: str = "gyrowheel") -> str:
         return "0+unknown"
 
 
+import errno as _errno
+
+_PATH_ERRNOS = {_errno.ENAMETOOLONG, _errno.ENOTDIR, _errno.ENOENT, _errno.EACCES, _errno.EPERM, _errno.ELOOP,
+                _errno.EISDIR, _errno.EEXIST, _errno.EROFS}
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread like Ctrl-C so that every run stops the same way."""
 
@@ -126,6 +132,18 @@ def _main(args, clean_text) -> int:
         if isinstance(e, (CLIError, ValueError)) or (contract is not None and isinstance(e, contract.EngineError)):
             # ScenarioError, SettingsError, ... are ValueErrors
             print(f"gyrowheel: error: {clean_text(e)}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if isinstance(e, OSError) and e.errno in _PATH_ERRNOS:
+            # a path the user gave that the system refuses: too long a name, a file where a folder
+            # must be, a dangling link, no permission (every output path is checked first by
+            # gyrowheel.output; this is what the system says for the rest)
+            where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+            print(f"gyrowheel: error: {clean_text(where + (e.strerror or str(e)))}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if isinstance(e, (MemoryError, OverflowError)):
+            what = "not enough memory" if isinstance(e, MemoryError) else "a number too large to compute with"
+            print(f"gyrowheel: error: {what} ({type(e).__name__}: {clean_text(str(e))[:200]}); the inputs ask for more "
+                  "than this machine or floating point holds", file=sys.stderr)
             return EXIT_BAD_INPUT
         raise
     except Terminated:

@@ -51,10 +51,13 @@ def cmd_sweep(args) -> int:
                         warn=lambda m: print(f"gyrowheel: warning: {m}", file=sys.stderr),
                         probe_rad=args.probe, scheduler=scheduler, workers=args.workers,
                         batch=args.batch, quiet=args.quiet, command=["gyrowheel"] + sys.argv[1:])
-    except KeyboardInterrupt:
-        print(f"gyrowheel sweep: interrupted; finished rows are kept in {Path(args.out) / 'sweep.csv'}, run the "
-              "same command again to do the rest", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:
+        from . import Terminated
+
+        term = isinstance(e, Terminated)
+        print(f"gyrowheel sweep: {'terminated (SIGTERM)' if term else 'interrupted'}; finished rows are kept in "
+              f"{Path(args.out) / 'sweep.csv'}, run the same command again to do the rest", file=sys.stderr)
+        return 143 if term else 130
     except TaskError as e:
         print(f"gyrowheel sweep: {e}", file=sys.stderr)
         return 1

@@ -401,7 +401,30 @@ def versions_summary(reports: list, engines: list) -> str:
 
 
 def read_report(path) -> dict:
-    d = json.loads(Path(path).read_text())
-    if d.get("kind") != "gyrowheel-check":
+    """A stored ``check --out`` result, checked: a regular file (a FIFO would block the read), JSON
+    of the shape run_check writes; ValueError naming the file and the field."""
+    import os
+    import stat
+
+    p = Path(path)
+    try:
+        if not stat.S_ISREG(os.stat(p).st_mode):
+            raise ValueError(f"{path}: not a regular file")
+        d = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: cannot be read ({e})") from None
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e})") from None
+    if not isinstance(d, dict) or d.get("kind") != "gyrowheel-check":
         raise ValueError(f"{path}: not a `gyrowheel check --out` result")
+    cases = d.get("cases")
+    if not isinstance(cases, list) or not isinstance(d.get("versions", {}), dict):
+        raise ValueError(f"{path}: 'cases' must be a list and 'versions' an object")
+    for i, c in enumerate(cases):
+        ok = (isinstance(c, dict) and all(isinstance(c.get(k), str) for k in ("id", "engine", "status", "message"))
+              and isinstance(c.get("values"), dict)
+              and all(isinstance(v, dict) and isinstance(v.get("tolerance"), (int, float)) and "value" in v
+                      for v in c["values"].values()))
+        if not ok:
+            raise ValueError(f"{path}: cases[{i}] is not a case result (id, engine, status, message, values)")
     return d

@@ -164,16 +164,25 @@ def _settings_blocks(doc) -> list:
     return bl
 
 
-def build_report(results_dir, out_dir, targets: dict | None = None, progress=None) -> tuple[list, list, list]:
-    """(blocks, appendix blocks, verdicts): the whole report, plots written under out_dir/figures;
-    ``targets``: the user's accuracy targets over the models' (metric -> value); ``progress``:
-    called with one line per step (each comparison's figures take seconds)."""
-    say = progress or (lambda _line: None)
+def _results(results_dir):
+    """find_results, or ValueError when the folder holds nothing to report (checked before the
+    output folder is made: a refused report leaves no --out behind)."""
+    if not Path(results_dir).is_dir():
+        raise ValueError(f"results directory {str(results_dir)!r}: not a folder")
     compares, benches, singles = find_results(results_dir)
     if not (compares or benches or singles or _stored_docs(Path(results_dir), "sweep")
             or _stored_docs(Path(results_dir), "modes")):
         raise ValueError(f"results directory {str(results_dir)!r}: no compare.json, bench.csv, sweep, modes result "
                          "or trajectory under it")
+    return compares, benches, singles
+
+
+def build_report(results_dir, out_dir, targets: dict | None = None, progress=None) -> tuple[list, list, list]:
+    """(blocks, appendix blocks, verdicts): the whole report, plots written under out_dir/figures;
+    ``targets``: the user's accuracy targets over the models' (metric -> value); ``progress``:
+    called with one line per step (each comparison's figures take seconds)."""
+    say = progress or (lambda _line: None)
+    compares, benches, singles = _results(results_dir)
     out = Path(out_dir)
     figs = out / "figures"
     mkdirs(figs)
@@ -423,6 +432,7 @@ def write_report(results_dir, out_dir, parents: bool = True, targets: dict | Non
     ``targets``: the user's accuracy targets (metric -> value) over the models'."""
     from .report_html import render_html
 
+    _results(results_dir)  # refused before --out is made
     with OutputDir(out_dir, parents=parents) as od:
         out = od.root
         od.forget("report.md")

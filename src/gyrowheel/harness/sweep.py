@@ -83,6 +83,8 @@ def parse_grid(text: str) -> tuple[str, list]:
             raise GridError(f"--grid {key}: expected START:STOP:N (N a whole number), got {spec!r}") from None
         if n < 1 or not (math.isfinite(a) and math.isfinite(b)):
             raise GridError(f"--grid {key}: N must be >= 1 and START, STOP finite, got {spec!r}")
+        if n > MAX_POINTS:  # before the values are made (a 1e9-point axis is 7.5 GiB)
+            raise GridError(f"--grid {key}: {n} values is more than {MAX_POINTS}; split the sweep")
         values = [float(v) for v in np.linspace(a, b, n)]
     else:
         values = [_number_or_text(v) for v in spec.split(",") if v.strip()]

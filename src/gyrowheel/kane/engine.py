@@ -12,12 +12,14 @@ __all__ = ["ENGINE", "SETTINGS", "REFERENCE_SETTINGS"]
 SETTINGS = {
     "method": Setting("dop853", "integrator: dop853 (error control), dop853-fixed or rk4 (fixed step h)",
                       str, choices=("dop853", "dop853-fixed", "rk4")),
-    "rtol": Setting(1e-10, "relative tolerance (dop853); the error scales with it down to ~1e-11 "
-                    "(docs/kane.md)", float, positive=True),
-    "atol": Setting(1e-12, "absolute tolerance (dop853), below rtol times every state component of the "
-                    "built-ins (docs/kane.md)", float, positive=True),
-    "h": Setting(None, "fixed step, s (dop853-fixed, rk4)", float, positive=True),
-    "max_step": Setting(math.inf, "largest step, s (dop853)", float, positive=True, finite=False),
+    # lower bounds: below them the compiled loop's steps reach t + h == t and never return
+    # (found by tests/test_fuzz_commands.py); the reference itself runs at 1e-12
+    "rtol": Setting(1e-10, "relative tolerance (dop853), >= 1e-15; the error scales with it down to ~1e-11 "
+                    "(docs/kane.md)", float, minimum=1e-15),
+    "atol": Setting(1e-12, "absolute tolerance (dop853), >= 1e-15, below rtol times every state component of "
+                    "the built-ins (docs/kane.md)", float, minimum=1e-15),
+    "h": Setting(None, "fixed step, s (dop853-fixed, rk4), >= 1e-9", float, minimum=1e-9),
+    "max_step": Setting(math.inf, "largest step, s (dop853), >= 1e-9", float, minimum=1e-9, finite=False),
 }
 
 # the tight reference every comparison is judged against (docs/kane.md: the error floor is ~1e-11)
