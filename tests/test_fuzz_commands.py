@@ -1407,8 +1407,7 @@ def test_defect_sweep_out_dangling_symlink(tmp_path):
 
 @pytest.mark.parametrize("extra", [
     ["--fps", "1e-300"],
-    pytest.param(["--half-width", "1e300", "--renderer", "mujoco"], marks=pytest.mark.xfail(strict=True, reason=(
-        "defect D6: --half-width 1e300 breaks MuJoCo's XML: a multi-line message")))],
+    ["--half-width", "1e300", "--renderer", "mujoco"]],  # fixed: defect D6 (--half-width at most 1e3 m)
     ids=["fps-overflow", "half-width-xml"])
 def test_defect_animate_extreme_values(tmp_path, seeds, extra):
     if "mujoco" in extra:  # MuJoCo's offscreen renderer: a real process (a forked child may have no GL context)
@@ -1425,10 +1424,8 @@ def test_defect_animate_extreme_values(tmp_path, seeds, extra):
 
 @pytest.mark.parametrize("argv", [
     ["modes", "--scenario", "paper_disk", "--about", "upright", "--sweep", "params.Rw=1e300,6", "--out", "m", "--quiet"],
-    pytest.param(["modes", "--scenario", "paper_disk", "--about", "upright", "--sweep", "initial.u3=4,6", "--amplitude",
-                  "1e300", "--engines", "kane", "--workers", "0", "--out", "m", "--quiet"],
-                 marks=pytest.mark.xfail(strict=True, reason="defect D7: --amplitude 1e300 with --engines is an "
-                                                             "uncaught TaskError traceback")),
+    ["modes", "--scenario", "paper_disk", "--about", "upright", "--sweep", "initial.u3=4,6", "--amplitude",
+     "1e300", "--engines", "kane", "--workers", "0", "--out", "m", "--quiet"],  # fixed: defect D7 (--amplitude <= 10 deg)
 ], ids=["Rw-overflow", "amplitude-taskerror"])
 def test_defect_modes_unchecked_values(tmp_path, argv):
     res = _one_case(tmp_path, argv)
@@ -1520,7 +1517,7 @@ def test_defect_sweep_sigterm_exit_code(tmp_path):
     assert p.returncode == 143
 
 
-@pytest.mark.xfail(strict=True, reason="defect D13: Ctrl-C in the first ~0.2 s (while the parser is built and the "
+@pytest.mark.xfail(strict=False, reason="defect D13 (not strict: since this stop a Ctrl-C while the parser is built exits 130, one while numpy imports is still a traceback; which one a run hits depends on when the signal lands): Ctrl-C in the first ~0.2 s (while the parser is built and the "
                    "arguments parsed, before main's try, or while numpy is imported) is a KeyboardInterrupt or an "
                    "ImportError traceback")
 def test_defect_sigint_at_start_is_a_traceback(tmp_path):

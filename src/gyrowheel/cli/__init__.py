@@ -97,7 +97,11 @@ def _on_sigterm(signum, frame):
 def main(argv=None) -> int:
     # --help, --version and usage errors end here, before anything numerical (or the output
     # layer) is imported; the parser cleans what it prints itself (common.Parser)
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except KeyboardInterrupt:  # Ctrl-C while the parser is built: nothing ran
+        print("gyrowheel: interrupted; nothing ran", file=sys.stderr)
+        return 130
     from ..output import CleanStream, clean_text
 
     out0, err0 = sys.stdout, sys.stderr

@@ -168,7 +168,7 @@ def add_commands(sub) -> None:
     p.add_argument("--size", default="480x360", help="pixels per panel, WIDTHxHEIGHT (default 480x360)")
     p.add_argument("--view", choices=("follow", "whole"), default="follow",
                    help="follow: the camera moves with the (first) robot (default); whole: the whole path")
-    p.add_argument("--half-width", type=positive("--half-width"), help="follow view: metres either side "
+    p.add_argument("--half-width", type=positive("--half-width", 1e3, "metres of the follow view"), help="follow view: metres either side "
                    "(default 3 wheel radii)")
     add_parents(p, "--out's")
     add_quiet(p, "animate draws without its progress line")

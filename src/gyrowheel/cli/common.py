@@ -87,8 +87,8 @@ class Parser(argparse.ArgumentParser):
         sys.exit(EXIT_BAD_INPUT)
 
 
-def positive(name):
-    """argparse type: a positive finite number."""
+def positive(name, maximum: float | None = None, why: str = ""):
+    """argparse type: a positive finite number (at most ``maximum``, ``why`` says why)."""
     def conv(s):
         try:
             v = float(s)
@@ -96,6 +96,8 @@ def positive(name):
             raise argparse.ArgumentTypeError(f"{name}: expected a number, got {s!r}") from None
         if not (v > 0 and math.isfinite(v)):
             raise argparse.ArgumentTypeError(f"{name}: must be a positive finite number, got {s!r}")
+        if maximum is not None and v > maximum:
+            raise argparse.ArgumentTypeError(f"{name}: at most {maximum:g}{' (' + why + ')' if why else ''}, got {s!r}")
         return v
     return conv
 

@@ -69,7 +69,8 @@ def add_commands(sub) -> None:
     p.add_argument("--engines", metavar="NAMES", help="comma-separated engines to measure, or all (the robot's "
                    f"scenarios only): {ENGINES_HELP}; default: none, the reference's eigenvalues only (the measured "
                    "modes take two runs per engine and swept value)")
-    p.add_argument("--amplitude", type=positive("--amplitude"), default=0.2,
+    p.add_argument("--amplitude", type=positive("--amplitude", 10.0, "a small perturbation: the modes are linear"),
+                   default=0.2,
                    help="lean amplitude of the perturbation, deg (a second run uses half; default 0.2)")
     p.add_argument("--set", action="append", metavar="[ENGINE.]KEY=VALUE", help="an engine setting (repeatable)")
     p.add_argument("--workers", type=int, default=None,
