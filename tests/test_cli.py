@@ -84,7 +84,7 @@ def test_simulate_reports_a_fall(tmp_path, capsys):
     (["--scenario", "paper_robot", "--dt", "0.001"], "has a setting 'dt'"),
     (["--scenario", "paper_robot", "--h", "inf"], "h='inf': must be finite"),
     (["--scenario", "paper_robot", "--set", "h=inf"], "h='inf': must be finite"),
-    (["--scenario", "paper_robot", "--set", "kane.h=-1"], "must be positive"),
+    (["--scenario", "paper_robot", "--set", "kane.h=-1"], "must be >= 1e-09"),  # kane's smallest step
     (["--scenario", "paper_robot", "--set", "mujoco.dt=1e-3"], "not among this command's engines"),
     (["--scenario", "paper_robot", "--set", "nosuch.dt=1e-3"], "unknown engine 'nosuch'"),
     (["--scenario", "paper_robot", "--set", "rtol"], "expected [ENGINE.]KEY=VALUE"),

@@ -86,8 +86,7 @@ _PATH_ERRNOS = {_errno.ENAMETOOLONG, _errno.ENOTDIR, _errno.ENOENT, _errno.EACCE
                 _errno.EISDIR, _errno.EEXIST, _errno.EROFS}
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised in the main thread like Ctrl-C so that every run stops the same way."""
+from .common import Terminated  # noqa: E402 - SIGTERM as an exception (cli/common.py)
 
 
 def _on_sigterm(signum, frame):

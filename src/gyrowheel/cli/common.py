@@ -87,6 +87,10 @@ class Parser(argparse.ArgumentParser):
         sys.exit(EXIT_BAD_INPUT)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C so that every run stops the same way."""
+
+
 def positive(name, maximum: float | None = None, why: str = ""):
     """argparse type: a positive finite number (at most ``maximum``, ``why`` says why)."""
     def conv(s):

@@ -52,7 +52,7 @@ def cmd_sweep(args) -> int:
                         probe_rad=args.probe, scheduler=scheduler, workers=args.workers,
                         batch=args.batch, quiet=args.quiet, command=["gyrowheel"] + sys.argv[1:])
     except KeyboardInterrupt as e:
-        from . import Terminated
+        from .common import Terminated
 
         term = isinstance(e, Terminated)
         print(f"gyrowheel sweep: {'terminated (SIGTERM)' if term else 'interrupted'}; finished rows are kept in "
