@@ -37,6 +37,7 @@ import numpy as np
 
 from ....contract import roundtrip_states
 from ....models.gyrover import kinematics as kin
+from ..common import mat_to_quat, quat_to_mat
 
 __all__ = ["Layout", "layout", "rim_height", "to_engine", "from_engine", "wheel_motion", "lean",
            "qpos_rate", "normalize", "contact_diagnostics", "quat_to_mat", "mat_to_quat", "R_B0", "roundtrip_error"]
@@ -103,44 +104,7 @@ def rim_height(q2, Rw, rim="ellipsoid", halfwidth=0.0):
     return Rw * c
 
 
-# ------------------------------------------------------------------ quaternions (w, x, y, z)
-
-
-def quat_to_mat(q):
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) in MuJoCo's order (w, x, y, z)."""
-    q = np.asarray(q, dtype=float)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
-def mat_to_quat(R):
-    """Unit quaternions (..., 4), w >= 0, of rotation matrices (..., 3, 3) (Shepperd's method)."""
-    R = np.asarray(R, dtype=float)
-    shape = R.shape[:-2]
-    R = R.reshape(-1, 3, 3)
-    out = np.empty((len(R), 4))
-    for i, m in enumerate(R):
-        tr = m[0, 0] + m[1, 1] + m[2, 2]
-        k = int(np.argmax([tr, m[0, 0], m[1, 1], m[2, 2]]))
-        if k == 0:
-            s = 2.0 * np.sqrt(1.0 + tr)
-            q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-        elif k == 1:
-            s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-            q = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s]
-        elif k == 2:
-            s = 2.0 * np.sqrt(1.0 - m[0, 0] + m[1, 1] - m[2, 2])
-            q = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s]
-        else:
-            s = 2.0 * np.sqrt(1.0 - m[0, 0] - m[1, 1] + m[2, 2])
-            q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-        q = np.array(q)
-        out[i] = -q if q[0] < 0 else q
-    return out.reshape(shape + (4,))
+# ------------------------------------------------------------------ quaternions (w, x, y, z): ../common.py
 
 
 def _quat_rate(q, w_local):

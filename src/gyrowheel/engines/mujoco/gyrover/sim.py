@@ -11,13 +11,13 @@ is non-finite) ends the run with ``failure``; the time spent inside rollout is
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from ....contract import EngineError, Segment
 from ....models.gyrover.packed import hold_inputs, inputs_at, pack
 from ....runloop import end_row
+from ..common import rollout
 from . import build, mapping
 
 __all__ = ["MujocoStepper", "Inputs"]
@@ -183,23 +183,10 @@ class MujocoStepper:
 
     def _rollout(self, n: int, ctrl: np.ndarray):
         """n steps from the current state: (states (n, nstate), sensors at each step's start (n, ns),
-        the first MuJoCo warning or "")."""
-        from mujoco import rollout
-
-        mj, m, d = self._mj, self.model, self.data
-        warnings: list[str] = []
-        previous = mj.get_mju_user_warning()
-        # MuJoCo's warnings (an unstable run) go to the failure message, not to MUJOCO_LOG.TXT
-        mj.set_mju_user_warning(lambda msg: warnings.append(str(msg).strip()))
-        try:
-            t0 = time.perf_counter()
-            with rollout.Rollout(nthread=0) as ro:
-                st, sd = ro.rollout(m, d, self.state[None], ctrl[None], initial_warmstart=self.warm, nstep=n)
-            self._stats["engine_s"] += time.perf_counter() - t0
-        finally:
-            mj.set_mju_user_warning(previous)
-        self.warm = np.array(d.qacc_warmstart)[None]
-        return st[0], sd[0], (warnings[0] if warnings else "")
+        the first MuJoCo warning or "") (common.rollout)."""
+        st, sd, why, self.warm, elapsed = rollout(self.model, self.data, self.state, ctrl, self.warm, n)
+        self._stats["engine_s"] += elapsed
+        return st, sd, why
 
     def advance(self, t_target: float, t_want: np.ndarray) -> Segment:
         dt, k = self.dt, self.k

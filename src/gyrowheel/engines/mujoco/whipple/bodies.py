@@ -7,9 +7,8 @@ body table, whose tensors are in the reference configuration's axes."""
 
 from __future__ import annotations
 
-import numpy as np
-
 from ....contract import BodyPart
+from ..common import body_inertia
 from .mapping import C
 
 # MuJoCo body -> the model bodies it carries (models/whipple/bodies.py)
@@ -17,15 +16,10 @@ CARRIES = {"rear_frame": ("B",), "rear_wheel": ("R",), "front_frame": ("H",), "f
 
 
 def read_bodies(stepper) -> list:
-    import mujoco
-
     m = stepper.model
     out = []
     for i in range(1, m.nbody):
-        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, i)
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, m.body_iquat[i])
-        R = R.reshape(3, 3)
-        inertia = C @ (R @ np.diag(m.body_inertia[i]) @ R.T) @ C
-        out.append(BodyPart(name, CARRIES.get(name, ()), float(m.body_mass[i]), inertia))
+        name, mass, inertia = body_inertia(m, i)
+        inertia = C @ inertia @ C
+        out.append(BodyPart(name, CARRIES.get(name, ()), mass, inertia))
     return out

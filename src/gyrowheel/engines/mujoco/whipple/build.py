@@ -51,6 +51,7 @@ import numpy as np
 
 from ....models.whipple.bodies import bodies as body_table
 from ....models.whipple.params import BENCHMARK, Params
+from ..common import mat_to_quat
 
 __all__ = ["HEADER", "OPTIONS", "BICYCLE_FILE", "KEYFRAME", "bicycle_xml", "scene_xml", "compile_model",
            "frame_offsets", "principal"]
@@ -135,25 +136,6 @@ def frame_offsets(p: Params) -> dict:
             "front_wheel": ref["C_F"], "d": d / np.linalg.norm(d)}
 
 
-def _quat(R: np.ndarray) -> tuple:
-    """MuJoCo's quaternion (w, x, y, z), w >= 0, of a proper rotation matrix (Shepperd's method)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    k = int(np.argmax([tr, R[0, 0], R[1, 1], R[2, 2]]))
-    if k == 0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif k == 1:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif k == 2:
-        s = 2.0 * math.sqrt(1.0 - R[0, 0] + R[1, 1] - R[2, 2])
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 - R[0, 0] - R[1, 1] + R[2, 2])
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    return tuple(-x for x in q) if q[0] < 0 else tuple(q)
-
-
 def principal(I) -> tuple:
     """(moments (3,), R (3, 3)) with I = R diag(moments) R^T, R a proper rotation (the identity
     for a diagonal tensor). A body exactly on the triangle inequality (a planar or thin body:
@@ -187,7 +169,7 @@ def _inertial(body, origin) -> str:
     pos = _w(np.asarray(body.centre) - origin)
     I = _C @ np.asarray(body.inertia, dtype=float) @ _C
     mom, R = principal(I)
-    quat = "" if np.array_equal(R, np.eye(3)) else f' quat="{_v(*_quat(R))}"'
+    quat = "" if np.array_equal(R, np.eye(3)) else f' quat="{_v(*mat_to_quat(R))}"'
     return f'<inertial pos="{_v(*pos)}"{quat} mass="{_f(body.mass)}" diaginertia="{_v(*mom)}"/>'
 
 

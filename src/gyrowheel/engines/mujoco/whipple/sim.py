@@ -12,12 +12,12 @@ ends the run with ``failure``; the time spent inside rollout is ``stats()["engin
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from ....contract import EngineError, Segment
 from ....runloop import end_row
+from ..common import rollout
 from . import build, mapping
 
 __all__ = ["MujocoWhippleStepper", "compile_error", "SENSORS"]
@@ -156,21 +156,9 @@ class MujocoWhippleStepper:
         return Segment(t=np.array([0.0]), x=x, extra=extra)
 
     def _rollout(self, n: int, ctrl: np.ndarray):
-        from mujoco import rollout
-
-        mj, m, d = self._mj, self.model, self.data
-        warnings: list[str] = []
-        previous = mj.get_mju_user_warning()
-        mj.set_mju_user_warning(lambda msg: warnings.append(str(msg).strip()))
-        try:
-            t0 = time.perf_counter()
-            with rollout.Rollout(nthread=0) as ro:
-                st, sd = ro.rollout(m, d, self.state[None], ctrl[None], initial_warmstart=self.warm, nstep=n)
-            self._stats["engine_s"] += time.perf_counter() - t0
-        finally:
-            mj.set_mju_user_warning(previous)
-        self.warm = np.array(d.qacc_warmstart)[None]
-        return st[0], sd[0], (warnings[0] if warnings else "")
+        st, sd, why, self.warm, elapsed = rollout(self.model, self.data, self.state, ctrl, self.warm, n)
+        self._stats["engine_s"] += elapsed
+        return st, sd, why
 
     def advance(self, t_target: float, t_want: np.ndarray) -> Segment:
         dt, k = self.dt, self.k
