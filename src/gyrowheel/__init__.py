@@ -9,6 +9,15 @@ The API (docs/api.md) lives in :mod:`gyrowheel.api` and is imported on first use
 ``import gyrowheel`` stays fast and imports no engine package.
 """
 
+import os as _os
+import sys as _sys
+
+if _sys.argv and _os.path.basename(_sys.argv[0]) == "gyrowheel":  # the script: Ctrl-C, SIGTERM handled from here
+    from . import _interrupts
+
+    _interrupts.install()
+
+
 __all__ = ["__version__", "load_scenario", "simulate", "reference", "compare", "description_files",
            "engine_names", "capabilities", "REFERENCE_SETTINGS", "Trajectory", "Scenario", "verdicts", "score",
            "advise", "check", "report", "modes", "sweep"]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .. import _interrupts as interrupts  # the command's handlers are installed by gyrowheel/__init__
 from . import harness, run
 from .common import EXIT_BAD_INPUT, EXIT_UNAVAILABLE, CLIError, Parser
 
@@ -86,18 +87,31 @@ _PATH_ERRNOS = {_errno.ENAMETOOLONG, _errno.ENOTDIR, _errno.ENOENT, _errno.EACCE
                 _errno.EISDIR, _errno.EEXIST, _errno.EROFS}
 
 
-from .common import Terminated  # noqa: E402 - SIGTERM as an exception (cli/common.py)
-
-
-def _on_sigterm(signum, frame):
-    raise Terminated()
+from .._interrupts import Terminated  # noqa: E402 - SIGTERM as an exception
 
 
 def main(argv=None) -> int:
+    restore = interrupts.install()  # in-process calls; the command has them from its first import
+    try:
+        return _start(argv)
+    except Terminated:  # between the parser and the command (the command catches its own)
+        print("gyrowheel: terminated (SIGTERM); nothing unfinished was recorded as done", file=sys.stderr)
+        return 143
+    except KeyboardInterrupt:
+        print("gyrowheel: interrupted; nothing unfinished was recorded as done", file=sys.stderr)
+        return 130
+    finally:
+        restore()
+
+
+def _start(argv) -> int:
     # --help, --version and usage errors end here, before anything numerical (or the output
     # layer) is imported; the parser cleans what it prints itself (common.Parser)
     try:
         args = build_parser().parse_args(argv)
+    except Terminated:
+        print("gyrowheel: terminated (SIGTERM); nothing ran", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:  # Ctrl-C while the parser is built: nothing ran
         print("gyrowheel: interrupted; nothing ran", file=sys.stderr)
         return 130
@@ -113,15 +127,8 @@ def main(argv=None) -> int:
 
 
 def _main(args, clean_text) -> int:
-    import signal
-
     from .common import engine_log
 
-    old = None
-    try:
-        old = signal.signal(signal.SIGTERM, _on_sigterm)
-    except ValueError:  # not the main thread: leave it
-        pass
     try:
         with engine_log(bool(getattr(args, "quiet", False))):
             return int(args.func(args) or 0)
@@ -155,9 +162,6 @@ def _main(args, clean_text) -> int:
     except KeyboardInterrupt:
         print("gyrowheel: interrupted; nothing unfinished was recorded as done", file=sys.stderr)
         return 130
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,8 @@ import re
 import sys
 from pathlib import Path
 
+from .._interrupts import Terminated  # noqa: F401 - SIGTERM as an exception (gyrowheel/_interrupts.py)
+
 __all__ = ["CLIError", "Parser", "positive", "count", "add_engine_options", "engine_settings",
            "engine_list", "EXIT_BAD_INPUT", "EXIT_UNAVAILABLE", "add_budget_options", "budgets",
            "load_scenario", "out_file", "out_dir", "DEFAULT_MAX_WALL_S", "DEFAULT_MAX_STEPS", "LazyHelp",
@@ -87,8 +89,6 @@ class Parser(argparse.ArgumentParser):
         sys.exit(EXIT_BAD_INPUT)
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised in the main thread like Ctrl-C so that every run stops the same way."""
 
 
 def positive(name, maximum: float | None = None, why: str = ""):

@@ -1,0 +1,99 @@
+"""Ctrl-C and SIGTERM from the command's first line of Python on: never a traceback.
+
+A signal that lands while a module is being imported (numpy, an engine) is deferred to the end
+of that import: raised inside it, it left a half-initialised module and an ImportError
+traceback instead of an interruption (fuzzing defect D13, docs/reliability.md). The deferral
+polls every 10 ms with SIGALRM until no import is on the stack, then raises what the usual
+handler raises: KeyboardInterrupt for Ctrl-C, :class:`Terminated` for SIGTERM, which the command
+turns into exit 130 or 143. A second signal inside the same import ends the process at once
+with that exit code (the user insists; nothing is written while modules load). Outside an import the exception is raised at once, as Python's own handler does.
+
+Installed by ``gyrowheel/__init__.py`` when the process is the ``gyrowheel`` script, by
+``gyrowheel/__main__.py`` for ``python -m gyrowheel``, both before anything else of the package is
+imported, and by ``gyrowheel.cli.main()`` for the duration of an in-process call. A process
+started with SIGINT ignored (a background job of a non-interactive shell) keeps ignoring it.
+What this cannot cover: a signal before the interpreter runs that first line (its start-up and
+the site packages' ``.pth`` files: about 40-60 ms on the measurement machine, 38 ms of it the
+cmeel ``.pth`` that the pinocchio wheel installs) gets Python's own handler: killed by the
+signal, or a KeyboardInterrupt traceback from the import system, with nothing written.
+"""
+
+from __future__ import annotations
+
+import signal
+
+__all__ = ["Terminated", "install"]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C so that every run stops the same way."""
+
+
+_pending: list = []  # the exception class of a deferred signal
+
+
+def _in_import(frame) -> bool:
+    """Whether the interrupted code runs inside an import (importlib's frames on the stack)."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _exception(signum: int):
+    return Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+
+
+def _on_signal(signum, frame):
+    exc = _exception(signum)
+    importing = _in_import(frame)
+    if not importing:  # at once, as Python's own handler
+        _pending.clear()
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        raise exc()
+    if _pending:  # a second signal inside the same import: the user insists; nothing is being written
+        import os
+        import sys
+
+        sys.stderr.write("gyrowheel: interrupted while starting; nothing ran\n")
+        sys.stderr.flush()
+        os._exit(143 if exc is Terminated else 130)
+    _pending.append(exc)
+    signal.setitimer(signal.ITIMER_REAL, 0.01)
+
+
+def _on_alarm(signum, frame):
+    if not _pending:
+        return
+    if _in_import(frame):
+        signal.setitimer(signal.ITIMER_REAL, 0.01)
+        return
+    exc = _pending.pop()
+    _pending.clear()
+    raise exc()
+
+
+def install():
+    """Install the handlers (main thread only); returns a function that puts the previous ones
+    back (a no-op where nothing was installed)."""
+    sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)
+    try:
+        old = {s: signal.getsignal(s) for s in sigs}
+        if old[signal.SIGINT] is _on_signal:  # already installed (the command)
+            return lambda: None
+        for s in (signal.SIGINT, signal.SIGTERM):
+            if old[s] is not signal.SIG_IGN:  # ignored by whoever started us (a background job): stays so
+                signal.signal(s, _on_signal)
+        signal.signal(signal.SIGALRM, _on_alarm)
+    except (ValueError, OSError):  # not the main thread (signal.signal refuses): leave them
+        return lambda: None
+
+    def restore():
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        _pending.clear()
+        for s, h in old.items():
+            if h is not None:
+                signal.signal(s, h)
+
+    return restore
