@@ -12,8 +12,11 @@ of what the tool wrote (the only files it ever deletes), and a lock per output f
   parents only with ``parents``), takes the lock ``.gyrowheel.lock`` (a second run into the same
   folder refuses while the first runs), checks every write inside the block to lie inside it
   and to pass no symlink below it, and keeps ``.gyrowheel-manifest.json``: the files this tool
-  wrote there. :meth:`OutputDir.remove_stale` deletes only files of the earlier manifest that
-  this run did not write again; a user's own files are never touched.
+  wrote there, each with the SHA-256 of what it wrote. :meth:`OutputDir.remove_stale` deletes
+  only files of the earlier manifest that this run did not write again and whose content is
+  still what the tool wrote (a file the user replaced or edited, or one a forged or damaged
+  manifest names, is kept: fuzzing defect D15); a user's own files are never touched. A
+  manifest of the older form (names without digests) is trusted for nothing: its files are kept.
 """
 
 from __future__ import annotations
@@ -224,6 +227,21 @@ def savefig(fig, path, what: str = "figure", **kwargs) -> Path:
 
 
 _WRITTEN: contextvars.ContextVar = contextvars.ContextVar("gyrowheel_output_written", default=None)
+_HEX64 = re.compile(r"[0-9a-f]{64}")
+
+
+def _digest(path: Path) -> str | None:
+    """SHA-256 (hex) of a regular file's bytes; None if it is not one (gone, a link, a folder)."""
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return None
+        h = hashlib.sha256()
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+        return h.hexdigest()
+    except OSError:
+        return None
 
 
 def _record(path: Path) -> None:
@@ -260,7 +278,7 @@ class OutputDir:
         self.what = what
         self.root: Path | None = None
         self.written: set = set()
-        self.previous: set = set()
+        self.previous: dict = {}  # rel -> the SHA-256 the earlier run recorded (None: unknown)
         self._tokens = []
         self._locked = False
         self.created = False
@@ -297,7 +315,7 @@ class OutputDir:
             tok.var.reset(tok)
         self._tokens = []
         if self._abandon:
-            for rel in self.written - self.previous:
+            for rel in self.written - set(self.previous):
                 try:
                     if stat.S_ISREG(os.lstat(self.root / rel).st_mode):
                         os.unlink(self.root / rel)
@@ -316,8 +334,16 @@ class OutputDir:
             return
         try:
             # the manifest keeps what this run wrote and what the earlier ones wrote that is still there
-            keep = {p for p in self.previous | self.written if (self.root / p).is_file()}
-            text = json.dumps({"files": sorted(keep)}, indent=1) + "\n"
+            files = {}
+            for rel in sorted(set(self.previous) | self.written):
+                p = self.root / rel
+                if rel in self.written:
+                    digest = _digest(p)  # this run's own file, just written
+                else:  # an earlier run's, still there: kept with its digest while it is unchanged
+                    digest = self.previous[rel] if self._ours(rel) else None
+                if digest is not None:
+                    files[rel] = digest
+            text = json.dumps({"format": 2, "files": files}, indent=1) + "\n"
             tok = _ROOT.set(None)
             try:
                 write_file(self.root / MANIFEST, text, what="manifest")
@@ -360,14 +386,36 @@ class OutputDir:
             self._locked = False
 
     # the manifest --------------------------------------------------------------------
-    def _read_manifest(self) -> set:
+    def _read_manifest(self) -> dict:
+        """rel -> recorded SHA-256 (None where the manifest gives none: the older list form)."""
         p = self.root / MANIFEST
         try:
             doc = json.loads(p.read_text())
-            files = doc.get("files", []) if isinstance(doc, dict) else []
-            return {f for f in files if isinstance(f, str) and ".." not in Path(f).parts and not Path(f).is_absolute()}
         except (OSError, ValueError, UnicodeDecodeError):
-            return set()
+            return {}
+        files = doc.get("files", []) if isinstance(doc, dict) else []
+        if isinstance(files, dict):
+            items = [(k, v if isinstance(v, str) and _HEX64.fullmatch(v) else None) for k, v in files.items()]
+        elif isinstance(files, list):
+            items = [(f, None) for f in files]
+        else:
+            return {}
+        return {f: d for f, d in items
+                if isinstance(f, str) and f and ".." not in Path(f).parts and not Path(f).is_absolute()}
+
+    def _ours(self, rel: str) -> bool:
+        """Whether ``rel`` is a regular file whose content is what an earlier run recorded."""
+        want = self.previous.get(rel)
+        if want is None:
+            return False
+        p = self.root / rel
+        try:
+            _inside(self.root, p, self.what)
+            if not stat.S_ISREG(os.lstat(p).st_mode):
+                return False
+        except (OutputPathError, OSError):
+            return False
+        return _digest(p) == want
 
     def path(self, *parts: str) -> Path:
         """A path inside the folder from name parts (each made a safe stem where it comes from
@@ -381,32 +429,27 @@ class OutputDir:
         manifest) and this run did not write again; nothing else. Returns what it removed."""
         gone = []
         pre = (folder.rstrip("/") + "/") if folder else ""
-        for rel in sorted(self.previous - self.written):
+        for rel in sorted(set(self.previous) - self.written):
             if not rel.startswith(pre):
                 continue
-            p = self.root / rel
-            try:
-                _inside(self.root, p, self.what)
-                st = os.lstat(p)
-            except (OutputPathError, FileNotFoundError):
-                continue
-            if stat.S_ISREG(st.st_mode):
-                os.unlink(p)
+            if self._ours(rel):
+                os.unlink(self.root / rel)
                 gone.append(rel)
-        self.previous -= set(gone)
+        for rel in gone:
+            del self.previous[rel]
         return gone
 
     def forget(self, rel: str) -> None:
         """Remove one of this tool's earlier files now (e.g. the result file, before a rerun
         rewrites its parts, so that an interrupted rerun never leaves an old result beside new parts)."""
         p = self.root / rel
-        if rel in self.previous or rel in self.written:
+        if rel in self.written or self._ours(rel):
             try:
                 if stat.S_ISREG(os.lstat(p).st_mode):
                     os.unlink(p)
             except FileNotFoundError:
                 pass
-            self.previous.discard(rel)
+            self.previous.pop(rel, None)
             self.written.discard(rel)
 
 
