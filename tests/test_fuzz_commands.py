@@ -30,11 +30,11 @@ is killed after ``HANG_S``. The case's sandbox (``work/`` the current folder, ``
 user's files, ``inputs/``) is snapshotted before and after; every path that changed must lie in
 the case's ``--out`` (or its real path), every file the user had must be there unchanged.
 
-The defects this found (D1-D16, docs/reliability.md section 6) are not fixed here: each has an
-exact repro below marked ``xfail(strict=True)``, and the CI generators leave its input out
-(``DEFECT_*``, ``include_defects=False``; one signature, D9's, is tolerated by ``known_defect``),
-so the suite stays green and the defect stays visible. bench/fuzz_commands.py runs the long profile
-with the defect inputs in and counts every outcome (docs/reliability.md, section 6).
+The defects this found (D1-D16, docs/reliability.md section 6) are all fixed; each keeps its exact
+repro below as a regression test, and the inputs that triggered them (``DEFECT_*``, generated with
+``include_defects=True``) are back in the CI generators as in bench/fuzz_commands.py's long
+profile, which counts every outcome (docs/reliability.md, section 6). ``known_defect`` names the
+signature of a defect that is tolerated while it is open (none at present).
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ import csv
 import hashlib
 import io
 import json
+import re
 import os
 import shutil
 import signal
@@ -89,12 +90,9 @@ DEFECT_VALUES = {  # option -> values that break it
 
 
 def known_defect(cmd: str, res: dict) -> str | None:
-    """The id of a known defect whose signature this failed case has (the CI profile tolerates
-    these and counts them; their exact repros are the xfails below), else None."""
-    if cmd == "report" and res["outcome"] == "partial" and res["message"].startswith("exit 2 (refused) but wrote"):
-        wrote = res["message"].split("wrote", 1)[1]
-        if all(x.strip(" []'\"").endswith(".gyrowheel-manifest.json") for x in wrote.split(",")):
-            return "report-refusal-leaves-manifest"
+    """The id of an open defect whose signature this failed case has (the CI profile would
+    tolerate and count it), else None. None are open: D9's signature (a refused report leaving
+    its manifest) was the last, fixed when report refuses before --out is made."""
     return None
 
 
@@ -1248,7 +1246,7 @@ def test_command_fuzz(cmd, seeds, tmp_path):
     bad: list = []
 
     @settings(CI, max_examples=EXAMPLES or N_CASES[cmd])
-    @given(case=STRATEGIES[cmd]())
+    @given(case=STRATEGIES[cmd](include_defects=True))
     def one(case):
         family, spec = case
         res = run_case(cmd, spec, tmp_path / "case", seeds)
@@ -1267,7 +1265,7 @@ def test_api_fuzz(tmp_path):
     bad: list = []
 
     @settings(CI, max_examples=EXAMPLES or 30)
-    @given(call=api_calls())
+    @given(call=api_calls(include_defects=True))
     def one(call):
         fn, args, kw = call
         res = run_api(fn, args, kw, tmp_path / "api")
@@ -1299,11 +1297,13 @@ def test_numpy_scalars_and_wrong_types_at_the_api_boundary(tmp_path):
 
 
 @pytest.mark.parametrize("cmd, sig", [("compare", signal.SIGINT), ("compare", signal.SIGTERM),
-                                      ("bench", signal.SIGINT), ("bench", signal.SIGTERM), ("sweep", signal.SIGINT)])
+                                      ("bench", signal.SIGINT), ("bench", signal.SIGTERM), ("sweep", signal.SIGINT),
+                                      ("sweep", signal.SIGTERM)])
 def test_signals(cmd, sig, tmp_path_factory):
     """A real process, SIGINT or SIGTERM a hypothesis-chosen time after its first progress line:
     exit 130/143 (or 0: it had finished), nothing unfinished recorded, and the rerun gives the
-    rows of an uninterrupted run. (sweep and SIGTERM: see the xfail below.)"""
+    rows of an uninterrupted run. At least one case must have been interrupted (a run that
+    always finished first would test nothing)."""
     root = tmp_path_factory.mktemp(f"sig_{cmd}")
     seen: list = []
     hi = {"compare": 2.5, "bench": 1.5, "sweep": 1.0}[cmd]
@@ -1317,6 +1317,7 @@ def test_signals(cmd, sig, tmp_path_factory):
 
     one()
     assert seen
+    assert any(o != "exit0" for _, o, _ in seen), f"every case finished before its signal: {seen}"
 
 
 # ================================================================== the defects found
@@ -1494,56 +1495,105 @@ def test_defect_kane_tiny_step_hangs(tmp_path, sets):
     assert ended
 
 
-@pytest.mark.xfail(strict=True, reason="defect D12: SIGTERM while sweep runs its tasks exits 130 ('interrupted', "
-                   "as for Ctrl-C) instead of 143: cli/sweep.py catches KeyboardInterrupt, of which Terminated is a "
-                   "subclass")
+# fixed: defect D12 (was an xfail; now a regression test). The old repro waited for a progress line
+# "sweep 2/" that the bar never prints, so it signalled a sweep that had already finished: its strict
+# xfail held for the wrong reason. SIGTERM exits 143 since the Terminated path in cli/sweep.py.
 def test_defect_sweep_sigterm_exit_code(tmp_path):
     out = tmp_path / "sw"
-    argv = [str(EXE), "sweep", "--scenario", "paper_disk", "--grid", "initial.u3=1:20:40", "--engines", "kane",
-            "--duration", "0.1", "--workers", "0", "--no-plots", "--out", str(out)]
+    argv = [str(EXE), "sweep", "--scenario", "paper_disk", "--grid", "initial.u3=1:20:400", "--engines", "kane",
+            "--duration", "0.5", "--workers", "0", "--no-plots", "--out", str(out)]
     p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         t0 = time.monotonic()
         while time.monotonic() - t0 < 60:
             line = p.stderr.readline()
-            if not line or line.startswith("sweep 2/"):
+            if not line or re.match(r"sweep \d+/400 ", line):  # the first task done: the tasks are running
                 break
+        running = p.poll() is None
         p.send_signal(signal.SIGTERM)
-        p.communicate(timeout=60)
+        _, err = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
             p.kill()
             p.wait()
-    assert p.returncode == 143
+    assert running, "the sweep ended before the signal: the test did not test anything"
+    assert p.returncode == 143, err[-500:]
+    assert "terminated (SIGTERM)" in err
+    done = sum(1 for _ in open(out / "sweep.csv")) - 1
+    assert 0 < done < 400  # some rows finished and kept, not all
 
 
-@pytest.mark.xfail(strict=False, reason="defect D13 (not strict: since this stop a Ctrl-C while the parser is built exits 130, one while numpy imports is still a traceback; which one a run hits depends on when the signal lands): Ctrl-C in the first ~0.2 s (while the parser is built and the "
-                   "arguments parsed, before main's try, or while numpy is imported) is a KeyboardInterrupt or an "
-                   "ImportError traceback")
-def test_defect_sigint_at_start_is_a_traceback(tmp_path):
-    tracebacks = 0
-    for i, delay in enumerate((0.04, 0.07, 0.1, 0.13, 0.16, 0.2)):
-        p = subprocess.Popen([str(EXE), "bench", "--scenarios", "paper_disk", "--engines", "kane", "--duration", "0.05",
-                              "--repeats", "1", "--out", str(tmp_path / f"b{i}")], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, text=True)
-        time.sleep(delay)
-        p.send_signal(signal.SIGINT)
-        _, err = p.communicate(timeout=60)
-        tracebacks += "Traceback" in err
-    assert tracebacks == 0
+# a signal raised inside an import (numpy's, numba's, the command's own modules): the process
+# signals itself from a meta-path finder at the import of MODULE, so the signal lands inside the
+# import machinery every time (the old repro slept 0.04-0.2 s and hit it by chance)
+_SIGNAL_AT_IMPORT = r"""
+import importlib.abc, os, signal, sys
+mod, sig = os.environ["GW_SIGNAL_AT"].split(":")
+hit = []
+class Trigger(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == mod and not hit:
+            hit.append(name)
+            os.kill(os.getpid(), getattr(signal, sig))
+        return None
+sys.meta_path.insert(0, Trigger())
+sys.argv = ["gyrowheel", *sys.argv[1:]]
+import atexit
+atexit.register(lambda: sys.stderr.write("signalled at import of " + ",".join(hit) + "\n"))
+from gyrowheel.cli import main
+sys.exit(main())
+"""
 
 
-@pytest.mark.xfail(strict=True, reason="defect D15 (needs a forged manifest): compare deletes files under plots/ and "
-                   "trajectories/ that .gyrowheel-manifest.json lists, whoever wrote them")
-def test_defect_forged_manifest_deletes_user_files(tmp_path, seeds):
+# fixed: defect D13 (was a non-strict xfail; now a regression test)
+@pytest.mark.parametrize("module, sig, argv", [
+    ("numpy._core.multiarray", "SIGINT", ["bench", "--scenarios", "paper_disk", "--engines", "kane"]),
+    ("numpy._core.multiarray", "SIGTERM", ["bench", "--scenarios", "paper_disk", "--engines", "kane"]),
+    ("numba", "SIGINT", ["bench", "--scenarios", "paper_disk", "--engines", "kane"]),
+    ("gyrowheel.cli.harness", "SIGINT", ["scenarios"]),
+], ids=["numpy-sigint", "numpy-sigterm", "numba-sigint", "cli-sigint"])
+def test_defect_signal_during_an_import_is_not_a_traceback(tmp_path, module, sig, argv):
+    out = tmp_path / "b"
+    extra = ["--duration", "0.05", "--repeats", "1", "--out", str(out)] if argv[0] == "bench" else []
+    p = subprocess.run([sys.executable, "-c", _SIGNAL_AT_IMPORT, *argv, *extra], capture_output=True, text=True,
+                       timeout=120, env={**os.environ, "GW_SIGNAL_AT": f"{module}:{sig}"})
+    assert f"signalled at import of {module}" in p.stderr  # the signal really came inside that import
+    assert "Traceback" not in p.stderr, p.stderr[-1500:]
+    assert p.returncode == (143 if sig == "SIGTERM" else 130), p.stderr[-500:]
+    if argv[0] == "bench":  # nothing recorded as done
+        from gyrowheel.harness import bench as bn
+
+        table = out / "bench.csv"
+        assert not table.exists() or not bn.complete_keys(bn.load_rows(table, warn=lambda m: None))
+
+
+# fixed: defect D15 (was an xfail; now a regression test): the manifest records each file's SHA-256,
+# and only a file whose content is still what the tool wrote is ever deleted
+@pytest.mark.parametrize("case", ["forged-digest", "old-list-form", "stale-unchanged", "stale-edited"])
+def test_defect_forged_manifest_deletes_user_files(tmp_path, seeds, case):
     out = tmp_path / "c"
     shutil.copytree(seeds["compare"], out)
-    (out / "plots" / "user_plot.png").write_bytes(b"the user's\n")
+    f = out / "plots" / "user_plot.png"
+    f.write_bytes(b"the tool's earlier plot\n")
     m = out / ".gyrowheel-manifest.json"
     doc = json.loads(m.read_text())
-    doc["files"].append("plots/user_plot.png")
+    assert isinstance(doc["files"], dict) and doc["files"]  # rel -> SHA-256 of what the tool wrote
+    true = hashlib.sha256(f.read_bytes()).hexdigest()
+    if case == "forged-digest":  # a name the tool never wrote, with a made-up digest
+        doc["files"]["plots/user_plot.png"] = hashlib.sha256(b"something else").hexdigest()
+    elif case == "old-list-form":  # the manifest's older form: names only, trusted for nothing
+        doc["files"] = sorted(doc["files"]) + ["plots/user_plot.png"]
+    else:  # an earlier run's own file, not rewritten by this run: stale
+        doc["files"]["plots/user_plot.png"] = true
+        if case == "stale-edited":  # ... that the user has since edited: theirs now
+            f.write_bytes(b"the user's edited plot\n")
     m.write_text(json.dumps(doc))
     rc, so, se, exc, _ = fz.run_cli(["compare", "--scenario", "paper_disk", "--engines", "kane", "--duration", "0.1",
                                      "--repeats", "1", "--out", str(out), "--quiet"])
-    assert rc == 0 and exc is None
-    assert (out / "plots" / "user_plot.png").exists()
+    assert rc == 0 and exc is None, se
+    if case == "stale-unchanged":
+        assert not f.exists()  # the tool's own stale output is still cleaned up
+    else:
+        assert f.exists()
+    after = json.loads(m.read_text())["files"]
+    assert "plots/user_plot.png" not in after and after  # the new manifest lists only the run's files
