@@ -1,10 +1,16 @@
-"""The Pinocchio engine's declaration: settings, build, and ENGINE (docs/engines/pinocchio.md)."""
+"""The Pinocchio engine's declaration: settings, build, and ENGINE (docs/engines/pinocchio.md).
+
+Models: the robot (``gyrover/``) and the Whipple bicycle (``whipple/``; docs/engines/pinocchio.md,
+"The bicycle"), each a URDF rendered from the scenario's Params, Pinocchio's crba/rnea, the
+constraints imposed by projection onto the independent speeds, the engine's own DOP853.
+"""
 
 from __future__ import annotations
 
 import math
 
 from ...models.gyrover.scenario import FEATURES
+from ...models.whipple.scenario import FEATURES as WHIPPLE_FEATURES
 from ...contract import EngineSpec
 from ...settings import Setting
 
@@ -28,6 +34,10 @@ SETTINGS = {
 
 
 def build(scenario, settings: dict):
+    if getattr(scenario, "model", "gyrover") == "whipple":
+        from .whipple.sim import WhippleStepper
+
+        return WhippleStepper(scenario, settings, METHODS[settings["method"]])
     from .gyrover.sim import PinocchioStepper
 
     return PinocchioStepper(scenario, settings, METHODS[settings["method"]])
@@ -47,15 +57,19 @@ ENGINE = EngineSpec(
     packages=(("pin", "pinocchio"),),
     knob="rtol",
     settings=ENGINE_KNOBS,
-    model_settings={"gyrover": GYROVER_KNOBS},
+    model_settings={"gyrover": GYROVER_KNOBS},  # the bicycle has no build knob of its own
+    models=("gyrover", "whipple"),
     build=build,
     doc=_DOC,
     style={"color": "C3", "linestyle": ":", "marker": "x"},
     sweep=(("dop853", {}, "rtol", (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)),),
     shown=("method",),
     free_rotor=lambda settings: False,  # the rotor speed is prescribed (a joint rate)
-    supports=frozenset(FEATURES) - {"rotor.free"},
-    description_files={"models/gyrover/urdf/gyrowheel_pinocchio.urdf": "gyrowheel.engines.pinocchio.gyrover.build:urdf"},
-    mapping_roundtrip={"gyrover": "gyrowheel.engines.pinocchio.gyrover.mapping:roundtrip_error"},
-    bodies={"gyrover": "gyrowheel.engines.pinocchio.gyrover.bodies:read_bodies"},
+    supports=(frozenset(FEATURES) - {"rotor.free"}) | frozenset(WHIPPLE_FEATURES),
+    description_files={"models/gyrover/urdf/gyrowheel_pinocchio.urdf": "gyrowheel.engines.pinocchio.gyrover.build:urdf",
+                       "models/whipple/urdf/bicycle_pinocchio.urdf": "gyrowheel.engines.pinocchio.whipple.build:urdf"},
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.pinocchio.gyrover.mapping:roundtrip_error",
+                       "whipple": "gyrowheel.engines.pinocchio.whipple.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.pinocchio.gyrover.bodies:read_bodies",
+            "whipple": "gyrowheel.engines.pinocchio.whipple.bodies:read_bodies"},
 )

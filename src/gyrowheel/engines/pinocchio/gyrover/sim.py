@@ -33,6 +33,7 @@ class PinocchioStepper:
 
     dt = None  # error-controlled
     chunk = 1.0  # simulated s per advance (results do not depend on it; fewer is less overhead per row)
+    N_Y, N_ROW = mapping.N_Y, 9  # the integrator's state, the model's row
 
     def __init__(self, scenario, settings: dict, solver_class: str = "DOP853"):
         import pinocchio
@@ -114,6 +115,7 @@ class PinocchioStepper:
         s = self.solver
         if s.status != "running":
             return f"the solver {s.status} at t = {s.t:.6g} s, before the target"
+        self._before_step()
         msg = s.step()
         self._dense = None
         if s.status == "failed":
@@ -122,6 +124,14 @@ class PinocchioStepper:
         h = float(s.t - s.t_old)
         self._h = [min(self._h[0], h), max(self._h[1], h)]
         return None
+
+    def _before_step(self) -> None:
+        """Called before each step (the bicycle projects its carried pitch here)."""
+
+    def _passed(self, y) -> bool:
+        """Whether the state ``y`` is across the model's event (the fall angle or the domain's
+        end), or not finite."""
+        return not abs(y[_JL]) < self.lim
 
     def _step_dense(self):
         if self._dense is None:
@@ -136,11 +146,11 @@ class PinocchioStepper:
 
     def _segment(self, T: list, Y: list, dense=None, span=None, failure=None) -> Segment:
         t = np.array(T, dtype=float)
-        Yn = np.array(Y, dtype=float).reshape(-1, mapping.N_Y)
+        Yn = np.array(Y, dtype=float).reshape(-1, self.N_Y)
         extra = self.diagnostics(t, Yn) if self.settings["diagnostics"] and len(t) else {}
         if len(t):
             self.t_row, self.y_row = float(t[-1]), Yn[-1].copy()
-        return Segment(t=t, x=self.rows(t, Yn) if len(t) else np.zeros((0, 9)), extra=extra, dense=dense,
+        return Segment(t=t, x=self.rows(t, Yn) if len(t) else np.zeros((0, self.N_ROW)), extra=extra, dense=dense,
                        dense_span=span, failure=failure)
 
     def _dense_rows(self):
@@ -187,7 +197,7 @@ class PinocchioStepper:
                         T.append(float(t_target))
                         Y.append(s.y.copy() if s.t == t_target else self._step_dense()(float(t_target)))
                     break
-                if not abs(s.y[_JL]) < self.lim:  # across (or not finite): end here, with the step
+                if self._passed(s.y):  # across (or not finite): end here, with the step
                     if not T or T[-1] < s.t:
                         T.append(float(s.t))
                         Y.append(s.y.copy())
@@ -198,7 +208,7 @@ class PinocchioStepper:
                     T.append(float(s.t))
                     Y.append(s.y.copy())
                 return self._segment(T, Y, failure=("domain", why))
-        if abs(Y[-1][_JL]) < self.lim:
+        if not self._passed(Y[-1]):
             return self._segment(T, Y)
         self._with_step_start(T, Y)
         if not np.all(np.isfinite(Y[-1])):  # the run loop ends at the last finite row
