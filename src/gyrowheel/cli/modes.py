@@ -24,8 +24,8 @@ def cmd_modes(args) -> int:
     except ValueError as e:
         raise CLIError(str(e).replace("--sweep", "--grid")) from None
     if args.engines and args.engines.strip() == "all":
-        # the default set of compare, sweep and bench; engine modes are measured on the robot only
-        names = default_engines(sc, args.quiet) if sc.model == "gyrover" else []
+        # the default set of compare, sweep and bench (every engine that builds the model)
+        names = default_engines(sc, args.quiet)
     else:
         names = engine_list(args.engines, []) if args.engines else []
     for n in names:
@@ -44,6 +44,15 @@ def cmd_modes(args) -> int:
     if not res["boundaries"]:
         print(f"reference: no stability boundary in {key} = {values[0]:g} .. {values[-1]:g}")
     for e, s in res["engines"].items():
+        if "eig_abs_error_max" in s:  # every mode measured (the bicycle): errors per mode, boundaries in m/s
+            worst = ", ".join(f"{nm} {x:.2g}" for nm, x in sorted(s["eig_abs_error_max"].items()))
+            bs = ", ".join((f"{x['name']} {x['refined']:.9g} ({x['refined_abs_error']:+.2g}, by root finding)"
+                            if x.get("refined") == x.get("refined") and "refined" in x else
+                            f"{x['name']} {x['engine']:.6g} ({x['abs_error']:+.2g}; the grid alone "
+                            f"{x['interpolation_abs_error']:+.2g})") for x in s["boundaries"] if x["engine"] == x["engine"])
+            print(f"{e:10s} |eigenvalue error| max (1/s): {worst}; halving the amplitude changes them by at most "
+                  f"{s['amplitude_eig_change_max']:.2g} 1/s" + (f"; boundaries {bs}" if bs else ""))
+            continue
         bs = ", ".join(f"{x['engine']:.6g} ({100 * x['rel_error']:+.3g} %)" for x in s["boundaries"]
                        if x["engine"] == x["engine"])
         print(f"{e:10s} nutation frequency error max {100 * s['freq_rel_error_max']:.3g} % over "
@@ -66,12 +75,13 @@ def add_commands(sub) -> None:
     p.add_argument("--grid", "--sweep", dest="grid", action="append", required=True, metavar="KEY=START:STOP:NUM",
                    help="the swept scenario key and its values, e.g. initial.u3=0:20:41 or params.Rw=0.1,0.2 "
                    "(one axis; the grammar of sweep's --grid); --sweep is the same option (its earlier spelling)")
-    p.add_argument("--engines", metavar="NAMES", help="comma-separated engines to measure, or all (the robot's "
-                   f"scenarios only): {ENGINES_HELP}; default: none, the reference's eigenvalues only (the measured "
-                   "modes take two runs per engine and swept value)")
+    p.add_argument("--engines", metavar="NAMES", help="comma-separated engines to measure, or all (every engine "
+                   f"that builds the model): {ENGINES_HELP}; default: none, the reference's eigenvalues only (the "
+                   "measured modes take two runs per engine and swept value; the bicycle's sixteen, its monodromy)")
     p.add_argument("--amplitude", type=positive("--amplitude", 10.0, "a small perturbation: the modes are linear"),
-                   default=0.2,
-                   help="lean amplitude of the perturbation, deg (a second run uses half; default 0.2)")
+                   default=None,
+                   help="amplitude of the perturbation, deg (a second run uses half; default: the robot's lean "
+                        "0.2, the bicycle's 0.01 on each of roll, steer and their rates; docs/modes.md)")
     p.add_argument("--set", action="append", metavar="[ENGINE.]KEY=VALUE", help="an engine setting (repeatable)")
     p.add_argument("--workers", type=int, default=None,
                    help="engine runs in parallel: Dask worker processes (default one per core; 0: in this process)")

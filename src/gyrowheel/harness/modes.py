@@ -14,6 +14,10 @@ order in the amplitude), run by ``engines.simulate``, and the pair fitted by the
 method (:mod:`.spectra`) on q2, u1, u2, u3 together; each point at two amplitudes, the second
 half the first, to show the result does not depend on it.
 
+A model whose modes hook has ``measure`` (the bicycle: its monodromy, models/whipple/modes.py)
+measures every engine its own way; each engine's eigenvalues are then compared mode by mode and its
+stability boundaries located on its own measured branches (:func:`branch_summary`).
+
 Output (:func:`write_modes`): modes.csv (tidy: engine, the swept key, amplitude, mode, kind,
 re, im), modes.json (boundaries, per-engine summaries, provenance), modes.png.
 """
@@ -37,7 +41,8 @@ from .drawing import plain
 from .spectra import fit_pair
 
 __all__ = ["parse_sweep", "scenario_at", "reference_at", "reference_rows", "reference_boundaries",
-           "perturbed_scenario", "engine_task", "engine_tasks", "run_tasks", "engine_summary",
+           "perturbed_scenario", "engine_task", "engine_tasks", "run_tasks", "engine_summary", "branch_summary",
+           "refine_task", "refine_tasks",
            "run_modes", "write_modes", "modes_plot", "ABOUT"]
 
 ABOUT = ("upright", "steady")
@@ -179,6 +184,8 @@ def engine_task(task: dict) -> list[dict]:
     sc = from_dict(task["scenario"], source="modes")
     key, v = task["key"], task["value"]
     base = {"engine": task["engine"], key: v, "amplitude_deg": task["amplitude_deg"]}
+    if hasattr(_hook(sc), "measure"):
+        return _measured_task(task, sc, base)
     x0, A, _, _ = reference_at(sc, task["about"])
     if x0 is None:
         return [dict(base, mode="", kind="", re=math.nan, im=math.nan, duration=0.0, weight=math.nan,
@@ -213,6 +220,27 @@ def engine_task(task: dict) -> list[dict]:
     kind = "oscillatory" if fit.oscillatory else "real"
     return [dict(base, mode=nm, kind=kind, re=lam.real, im=lam.imag, duration=float(t[n - 1]), weight=fit.weight,
                  status="fitted", wall_s=wall) for nm, lam in zip(names, fit.lam)]
+
+
+def _measured_task(task: dict, sc: Scenario, base: dict) -> list[dict]:
+    """An engine's modes by the model's own measurement (its hook's ``measure``: the bicycle's
+    monodromy), one row per named mode, or one row with the status where it failed."""
+    from .. import engines
+
+    sample = task.get("sample", 1e-3)
+    t0 = time.perf_counter()
+    try:
+        m = _hook(sc).measure(sc, task["about"], math.radians(task["amplitude_deg"]),
+                              lambda s: engines.simulate(task["engine"], s, task.get("settings") or None, sample=sample))
+    except Exception as e:  # an engine failure is a result here, not a crash of the sweep
+        return [dict(base, mode="", kind="", re=math.nan, im=math.nan, duration=0.0, weight=math.nan,
+                     status=f"run failed: {type(e).__name__}: {e}".replace("\n", " ")[:300])]
+    wall = time.perf_counter() - t0
+    if m["status"] != "fitted":
+        return [dict(base, mode="", kind="", re=math.nan, im=math.nan, duration=m["duration"], weight=math.nan,
+                     status=m["status"])]
+    return [dict(base, mode=md.name, kind=md.kind, re=md.eig.real, im=md.eig.imag, duration=m["duration"],
+                 weight=math.nan, status="fitted", wall_s=wall) for md in m["modes"]]
 
 
 def engine_tasks(sc: Scenario, about: str, key: str, values, engines_: list[str], amplitude_deg: float,
@@ -333,19 +361,131 @@ def engine_summary(rows: list[dict], ref_rows: list[dict], key: str, boundaries:
     return out
 
 
+REFINE_XTOL = 1e-7  # m/s (the swept key's unit): Brent's tolerance on an engine's boundary
+
+
+def refine_task(task: dict) -> list[dict]:
+    """One engine's stability boundary, refined by Brent's method on the real part of its own
+    measured mode (the hook's ``measure`` at each trial value) inside the grid's bracket
+    [lo, hi]. Top-level and picklable (Dask)."""
+    from scipy.optimize import brentq
+
+    from .. import engines
+
+    sc = from_dict(task["scenario"], source="modes")
+    hook, key, nm = _hook(sc), task["key"], task["mode"]
+    n = [0]
+
+    def f(v):
+        n[0] += 1
+        m = hook.measure(scenario_at(sc, key, v), task["about"], math.radians(task["amplitude_deg"]),
+                         lambda s: engines.simulate(task["engine"], s, task.get("settings") or None,
+                                                    sample=task.get("sample", 1e-3)))
+        vals = [md.eig.real for md in m["modes"] if md.name == nm]
+        if not vals:
+            raise ValueError(f"no {nm} mode at {key} = {v:.9g} ({m['status']})")
+        return vals[0]
+
+    base = {"engine": task["engine"], "name": task["name"], "mode": nm, "lo": task["lo"], "hi": task["hi"]}
+    t0 = time.perf_counter()
+    try:
+        x = brentq(f, task["lo"], task["hi"], xtol=task.get("xtol", REFINE_XTOL), rtol=4 * np.finfo(float).eps)
+    except Exception as e:  # a failed run or no sign change: a result, not a crash
+        return [dict(base, value=math.nan, evaluations=n[0], status=f"not refined: {type(e).__name__}: {e}"[:300])]
+    return [dict(base, value=float(x), evaluations=n[0], status="refined", wall_s=time.perf_counter() - t0)]
+
+
+def refine_tasks(sc: Scenario, about: str, key: str, rows: list[dict], boundaries: list[dict], boundary_modes: dict,
+                 amplitude_deg: float, settings: dict | None = None, sample: float = 1e-3) -> list[dict]:
+    """A refinement per engine and reference boundary whose mode changes sign between two
+    neighbouring swept values of that engine's own measurements (first amplitude)."""
+    tasks = []
+    for e in sorted({r["engine"] for r in rows}):
+        for b in boundaries:
+            nm = boundary_modes.get(b.get("name"))
+            pts = sorted((r[key], r["re"]) for r in rows if r["engine"] == e and r.get("status") == "fitted"
+                         and r["mode"] == nm and r["amplitude_deg"] == amplitude_deg and np.isfinite(r["re"]))
+            cands = [(a, c) for (a, ya), (c, yc) in zip(pts, pts[1:]) if ya != 0 and np.sign(ya) != np.sign(yc)]
+            if not cands:
+                continue
+            lo, hi = min(cands, key=lambda ab: abs(0.5 * (ab[0] + ab[1]) - b["value"]))
+            tasks.append({"engine": e, "scenario": sc.to_dict(), "about": about, "key": key, "name": b["name"],
+                          "mode": nm, "lo": float(lo), "hi": float(hi), "amplitude_deg": float(amplitude_deg),
+                          "settings": (settings or {}).get(e, {}), "sample": sample,
+                          "id": f"{e}|{b['name']}|{lo!r}:{hi!r}"})
+    return tasks
+
+
+def branch_summary(rows: list[dict], ref_rows: list[dict], key: str, boundaries: list[dict],
+                   boundary_modes: dict) -> dict:
+    """Per engine, for a model whose every mode is measured (the bicycle): each named mode's
+    largest eigenvalue error against the reference (1/s, at the first amplitude), the change
+    when the amplitude is halved, and each reference boundary located on the engine's own
+    measured branch: the zero of the real part of ``boundary_modes[name]`` between swept values
+    (``_interp_zero``), beside the same interpolation of the exact reference on the same grid
+    (what the grid alone costs)."""
+    ref = {(r[key], r["mode"]): complex(r["re"], r["im"]) for r in ref_rows if r["mode"]}
+    out = {}
+    for e in sorted({r["engine"] for r in rows}):
+        er = [r for r in rows if r["engine"] == e and r.get("status") == "fitted"]
+        amps = sorted({r["amplitude_deg"] for r in er}, reverse=True)
+        by = {(r[key], r["amplitude_deg"], r["mode"]): complex(r["re"], r["im"]) for r in er}
+        errs: dict = {}
+        amp_dep = []
+        for (v, a, nm), lam in by.items():
+            if a != amps[0] or (v, nm) not in ref:
+                continue
+            errs.setdefault(nm, []).append((v, abs(lam - ref[(v, nm)])))
+            if len(amps) > 1 and (v, amps[1], nm) in by:
+                amp_dep.append(abs(by[(v, amps[1], nm)] - lam))
+        pairs = []
+        for b in boundaries:
+            nm = boundary_modes.get(b.get("name"))
+            if nm is None:
+                continue
+            grid = sorted({v for (v, a, m) in by if a == (amps[0] if amps else None) and m == nm})
+            eng = [by[(v, amps[0], nm)].real for v in grid]
+            rgrid = [v for v in grid if (v, nm) in ref]
+            zs = _interp_zero(grid, eng)
+            rz = _interp_zero(rgrid, [ref[(v, nm)].real for v in rgrid])
+            near = min(zs, key=lambda x: abs(x - b["value"])) if zs else math.nan
+            rnear = min(rz, key=lambda x: abs(x - b["value"])) if rz else math.nan
+            pairs.append({"name": b["name"], "mode": nm, "reference": b["value"], "engine": near,
+                          "abs_error": near - b["value"] if np.isfinite(near) else math.nan,
+                          "rel_error": (near / b["value"] - 1.0) if b["value"] and np.isfinite(near) else math.nan,
+                          "reference_interpolated": rnear,
+                          "interpolation_abs_error": rnear - b["value"] if np.isfinite(rnear) else math.nan})
+        worst = {nm: max(x for _, x in xs) for nm, xs in errs.items()}
+        out[e] = {
+            "amplitudes_deg": amps,
+            "n_points": len({v for (v, a, m) in by if amps and a == amps[0]}),
+            "eig_abs_error_max": worst,
+            "eig_abs_error": {nm: [{"value": v, "abs_error": x} for v, x in xs] for nm, xs in errs.items()},
+            "amplitude_eig_change_max": max(amp_dep, default=math.nan),
+            "boundaries": pairs,
+        }
+    return out
+
+
 # ---------------------------------------------------------------- the command
 
 def run_modes(sc: Scenario, about: str, key: str, values, engines_: list[str] | None = None,
-              amplitude_deg: float = DEFAULT_AMPLITUDE_DEG, settings: dict | None = None,
-              out_csv=None, quiet: bool = True, engine_values=None, scheduler=None, workers=None) -> dict:
+              amplitude_deg: float | None = None, settings: dict | None = None,
+              out_csv=None, quiet: bool = True, engine_values=None, scheduler=None, workers=None,
+              refine: bool = True) -> dict:
     """Everything ``gyrowheel modes`` writes, as a dict (rows, boundaries, summaries). The
-    engines run at ``engine_values`` (default: the same values as the reference)."""
+    engines run at ``engine_values`` (default: the same values as the reference). ``refine``:
+    where the model measures its engines' modes itself (the bicycle), each engine's boundaries
+    are then refined by Brent's method on its own measurements (:func:`refine_task`, to
+    REFINE_XTOL)."""
+    if amplitude_deg is None:  # the model's own default (the bicycle's monodromy wants a smaller one)
+        amplitude_deg = getattr(_hook(sc), "DEFAULT_AMPLITUDE_DEG", DEFAULT_AMPLITUDE_DEG)
     about_ok = getattr(_hook(sc), "ABOUT", ABOUT)
     if about not in about_ok:
         raise ValueError(f"--about: the operating points of model {sc.model!r} are {', '.join(about_ok)}; got {about!r}")
-    if engines_ and sc.model != "gyrover":
-        raise ValueError(f"--engines: measuring the engines' modes is built for the one-wheel robot only so far; "
-                         f"model {sc.model!r} gets the reference's eigenvalues and boundaries (leave out --engines)")
+    if engines_ and sc.model != "gyrover" and not hasattr(_hook(sc), "measure"):
+        raise ValueError(f"--engines: model {sc.model!r} declares no way to measure an engine's modes (its modes "
+                         f"hook has no measure()); it gets the reference's eigenvalues and boundaries (leave out --engines)")
     values = [float(v) for v in values]
     if engine_values is not None and engines_:
         values = sorted(set(values) | {float(v) for v in engine_values})
@@ -359,7 +499,21 @@ def run_modes(sc: Scenario, about: str, key: str, values, engines_: list[str] | 
         ev = [float(v) for v in (engine_values if engine_values is not None else values)]
         tasks = engine_tasks(sc, about, key, ev, engines_, amplitude_deg, settings)
         eng_rows = run_tasks(engine_task, tasks, out_csv=out_csv, quiet=quiet, scheduler=scheduler, workers=workers)
-    summary = engine_summary(eng_rows, ref_rows, key, bounds) if eng_rows else {}
+    if not eng_rows:
+        summary = {}
+    elif hasattr(_hook(sc), "measure"):
+        bmodes = _hook(sc).BOUNDARY_MODES
+        summary = branch_summary(eng_rows, ref_rows, key, bounds, bmodes)
+        if refine:  # each engine's boundaries by root finding on its own measured real parts
+            rt = refine_tasks(sc, about, key, eng_rows, bounds, bmodes, amplitude_deg, settings)
+            refined = run_tasks(refine_task, rt, quiet=quiet, scheduler=scheduler, workers=workers) if rt else []
+            for r in refined:
+                for b in summary.get(r["engine"], {}).get("boundaries", []):
+                    if b["name"] == r["name"]:
+                        b.update(refined=r["value"], refined_abs_error=r["value"] - b["reference"],
+                                 refine_evaluations=r["evaluations"], refine_status=r["status"])
+    else:
+        summary = engine_summary(eng_rows, ref_rows, key, bounds)
     return {"scenario": sc.to_dict(), "about": about, "key": key, "values": values, "reference_rows": ref_rows,
             "engine_rows": eng_rows, "boundaries": bounds, "engines": summary, "amplitude_deg": amplitude_deg,
             "reference_wall_s": t_ref}
@@ -412,8 +566,12 @@ def _write_modes(res: dict, out: Path, command) -> Path:
                        "method": (_hook_doc(res) or "the model's modes hook")},
         "engines": res["engines"],
         "amplitude_deg": res["amplitude_deg"],
-        "perturbation": "lean amplitude along the real part of the pair's eigenvector; a second run at half of it",
-        "fit": "matrix pencil (Hua and Sarkar 1990) on q2, u1, u2, u3, order 3 (constant + pair)",
+        "perturbation": ("each of roll, steer, roll rate, steer rate by +-amplitude (rad, rad/s) from the upright run; "
+                         "a second set at half of it") if _measured(res) else
+                        "lean amplitude along the real part of the pair's eigenvector; a second run at half of it",
+        "fit": (f"monodromy over {_measured(res).MONODROMY_T:g} s by central differences, lambda = log(mu) / T "
+                "(the model's modes hook, measure)") if _measured(res) else
+               "matrix pencil (Hua and Sarkar 1990) on q2, u1, u2, u3, order 3 (constant + pair)",
         "scenario": res["scenario"],
         "command": command or [],
         "provenance": provenance(_packages(sorted({r["engine"] for r in res["engine_rows"]}))),
@@ -421,6 +579,20 @@ def _write_modes(res: dict, out: Path, command) -> Path:
     write_file(out / "modes.json", json.dumps(_json_safe(doc), indent=1))
     modes_plot(res, out / "modes.png")
     return out
+
+
+def _measured(res: dict):
+    """The model's modes module when it measures the engines itself (has ``measure``), else None."""
+    import importlib
+
+    from .. import models
+
+    name = (res.get("scenario") or {}).get("model") or models.DEFAULT
+    try:
+        mod = importlib.import_module(models.get(name).modes)
+    except (ValueError, ImportError):
+        return None
+    return mod if hasattr(mod, "measure") else None
 
 
 def _hook_doc(res: dict) -> str:
@@ -464,6 +636,28 @@ def _boundary_lines(ax, res: dict, key: str, unit: str) -> None:
                     va="bottom", ha="center", fontsize=7, color="0.2", annotation_clip=False)
 
 
+def _engine_markers(ax, res: dict, key: str) -> None:
+    """Each engine's measured eigenvalues (first amplitude) as markers over the branches: real
+    parts hollow, |imaginary parts| filled; one marker per engine, in the engine's colour."""
+    from .plots import _engine_style
+
+    markers = "osD^v<>"
+    for i, e in enumerate(sorted({r["engine"] for r in res["engine_rows"]})):
+        er = [r for r in res["engine_rows"] if r["engine"] == e and r.get("status") == "fitted"]
+        if not er:
+            continue
+        a0 = max(r["amplitude_deg"] for r in er)
+        er = [r for r in er if r["amplitude_deg"] == a0]
+        color = _engine_style(e).get("color", f"C{i}")
+        x = np.array([r[key] for r in er])
+        ax.plot(x, [r["re"] for r in er], ls="none", marker=markers[i % len(markers)], mfc="none", color=color,
+                ms=5, label=f"{e}: real parts")
+        im = [abs(r["im"]) if r["kind"] == "oscillatory" and r["im"] > 0 else math.nan for r in er]
+        if np.isfinite(im).any():
+            ax.plot(x, im, ls="none", marker=markers[i % len(markers)], color=color, ms=3.5, alpha=0.8,
+                    label=f"{e}: |imaginary part|")
+
+
 def _modes_plot_branches(res: dict, path, plt) -> Path:
     """Every named mode as its own branch: real part solid, imaginary part dashed (|Im|, for the
     oscillatory ones), the boundaries as labelled vertical lines: Meijaard et al. (2007), fig. 3."""
@@ -487,6 +681,7 @@ def _modes_plot_branches(res: dict, path, plt) -> Path:
             ax.plot(vals, im, "--", color=color, lw=1.2, label=f"{nm.rstrip('+')}: imaginary part")
     ax.axhline(0.0, color="0.5", lw=0.8)
     _boundary_lines(ax, res, key, key_unit(key))
+    _engine_markers(ax, res, key)
     ax.set_xlabel(key_label(key))
     ax.set_ylabel("eigenvalue: real part [1/s], imaginary part [rad/s]")
     ax.set_title(f"eigenvalues about the {res['about']} motion: {plain(res['scenario'].get('name', ''))}",

@@ -8,6 +8,14 @@ negative real root), ``capsize`` (the real root that crosses zero at the capsize
 Boundaries along ``initial.v``: the weave speed (the weave pair's real part crosses zero;
 unstable below), the capsize speed (unstable above) and the bifurcation speed where two real
 roots merge into the weave pair, each by root finding (linear.py, to ~1e-14).
+
+Engines (``measure``): the engine's own linearisation about the same straight run, from its
+monodromy: the 4 x 4 map of (roll, steer, roll rate, steer rate) over ``T`` = 0.5 s by central
+differences of eight runs from the upright state perturbed by +-eps in each, then
+lambda = log(mu) / T of its eigenvalues mu (T shortened to 2 / the reference's weave frequency
+where that is less, so that log is unique), named as the reference's (for a fixed-step engine they
+are its discrete dynamics' eigenvalues). Its weave and capsize speeds: where the weave pair's and
+the capsize root's real parts change sign along the swept speeds (``BOUNDARY_MODES``).
 """
 
 from __future__ import annotations
@@ -17,10 +25,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ABOUT", "PLOT", "reference_at", "boundaries", "Mode"]
+__all__ = ["ABOUT", "PLOT", "reference_at", "boundaries", "Mode", "measure", "BOUNDARY_MODES", "MONODROMY_T"]
 
 ABOUT = ("upright",)
 PLOT = "modes"  # every named mode is drawn as its own branch (real part solid, imaginary dashed)
+MONODROMY_T = 0.5  # s: the monodromy's horizon (the weave's period at 5 m/s is 1.3 s; castor decays in 0.07 s)
+STATE = ("roll", "steer", "roll_rate", "steer_rate")
+# deg (1.7e-4 rad): the central differences' own error goes as its square (measured on Pinocchio,
+# whipple_benchmark's v from 4 to 6.5 m/s: weave and capsize speeds +2.1e-7 and +9.2e-6 m/s at
+# 0.2 deg, +5.4e-10 and +1.9e-8 at 0.01 deg); MuJoCo's speeds move by < 1e-5 m/s between them
+DEFAULT_AMPLITUDE_DEG = 0.01
+# a boundary's name -> the mode whose real part changes sign there
+BOUNDARY_MODES = {"weave": "weave+", "capsize": "capsize"}
 
 
 @dataclass(frozen=True)
@@ -101,3 +117,45 @@ def boundaries(sc, about: str, key: str, values, at) -> list[dict]:
                 x = brentq(lambda z: f(name, z), vals[i], vals[i + 1], xtol=1e-12 * (1 + abs(vals[i])))
                 out.append({"value": float(x), "name": name.rstrip("+"), "unstable_side": "above" if b > 0 else "below"})
     return sorted(out, key=lambda b: b["value"])
+
+
+def perturbed(sc, key: str, eps: float, duration: float):
+    """The upright straight run at the scenario's speed, ``key`` (one of STATE) perturbed by
+    ``eps`` (rad or rad/s), no input torques, over ``duration`` s."""
+    from ...scenarios import from_dict
+
+    d = sc.to_dict()
+    d["initial"] = {"v": float(sc.initial.v), key: float(eps)}
+    d["inputs"] = {}
+    d["duration"] = float(duration)
+    d.pop("controller", None)
+    return from_dict(d, source=sc.source or "modes")
+
+
+def measure(sc, about: str, amplitude_rad: float, simulate, T: float = MONODROMY_T) -> dict:
+    """The engine's modes about the upright run (the module docstring): ``simulate(scenario)``
+    runs the engine and returns its Trajectory. Returns {"modes": [Mode], "duration": T,
+    "multipliers": the monodromy's eigenvalues, "status": "fitted" or why not}."""
+    if about not in ABOUT:
+        raise ValueError(f"--about: the bicycle's operating point is upright, got {about!r}")
+    # log(mu) is unique only while |Im lambda| T < pi: T at most 2 / the reference's weave frequency
+    w = max(abs(m.eig.imag) for m in reference_at(sc, about)[3])
+    if w > 0:
+        T = min(T, 2.0 / w)
+    T = round(T, 3)  # a whole number of milliseconds (the engines' samples)
+    eps = float(amplitude_rad)
+    Phi = np.zeros((4, 4))
+    for j, k in enumerate(STATE):
+        ends = []
+        for sgn in (1.0, -1.0):
+            tr = simulate(perturbed(sc, k, sgn * eps, T))
+            if tr.stop.reason != "end" or abs(tr.t[-1] - T) > 1e-9:
+                return {"modes": [], "duration": float(tr.t[-1]) if len(tr.t) else 0.0, "multipliers": [],
+                        "status": f"run stopped early ({tr.stop.reason} at {tr.t[-1]:.4g} s; {k} {sgn * eps:+.3g})"}
+            ends.append([float(tr[c][-1]) for c in STATE])
+        Phi[:, j] = (np.array(ends[0]) - np.array(ends[1])) / (2 * eps)
+    mu = np.linalg.eigvals(Phi).astype(complex)
+    if not np.all(np.isfinite(mu)) or np.any(mu == 0):
+        return {"modes": [], "duration": T, "multipliers": mu.tolist(), "status": "the monodromy is singular"}
+    lam = np.log(mu) / T
+    return {"modes": name_modes(lam), "duration": T, "multipliers": mu.tolist(), "status": "fitted"}
