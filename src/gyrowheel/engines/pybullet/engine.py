@@ -7,18 +7,23 @@ below is the best one measured by bench/pybullet_study.py (the reason for each i
 PyBullet's own default (PYBULLET_DEFAULTS: damping 0.04, default velocity motors on,
 maxJointVelocity 100 rad/s, inertia from the collision shapes, dt = 1/240 s, ...).
 
+The Whipple bicycle (model ``whipple``): ``whipple/`` (URDF from the bicycle's Params, two rims,
+the three input torques on their joints); its knobs and the study behind them:
+docs/engines/pybullet.md "The bicycle".
+
 This module does not import pybullet: ``sim.py`` does, when a stepper is built.
 """
 
 from __future__ import annotations
 
 from ...models.gyrover.scenario import FEATURES
+from ...models.whipple.scenario import FEATURES as WHIPPLE_FEATURES
 from ...contract import EngineError, EngineSpec
 from ...settings import Setting
 from .console import quiet_import
 from .gyrover.build import BULLET_MARGIN
 
-__all__ = ["ENGINE", "SETTINGS", "PYBULLET_DEFAULTS", "apply_preset", "build"]
+__all__ = ["ENGINE", "SETTINGS", "PYBULLET_DEFAULTS", "apply_preset", "build", "WHIPPLE_KNOBS"]
 
 _DOC = "docs/engines/pybullet.md"
 
@@ -119,6 +124,8 @@ MIN_RADIUS_MARGINS = 10
 def build(scenario, settings: dict):
     """The stepper for ``scenario``; ``settings`` resolved, preset applied and checked (EngineSpec.make)."""
     s = settings
+    if getattr(scenario, "model", "gyrover") == "whipple":
+        return _build_whipple(scenario, s)
     if scenario.friction.active and s["model"] == "floating":
         raise EngineError(f"engine 'pybullet': friction model {scenario.friction.model!r} needs model = 'chain' "
                           "(the floating base has no heading joint to take the torques from)")
@@ -135,31 +142,59 @@ def build(scenario, settings: dict):
     return PyBulletStepper(scenario, s)
 
 
+def _build_whipple(scenario, s: dict):
+    """The bicycle's stepper (whipple/sim.py)."""
+    if s["contact"] not in ("cylinder", "capsules"):
+        raise EngineError(f"engine 'pybullet': the bicycle's rims are contact = cylinder or capsules, "
+                          f"got {s['contact']!r}")
+    if s["contact"] == "cylinder" and s["implicit_cylinder"] and s["half_height"] < BULLET_MARGIN:
+        raise EngineError(f"engine 'pybullet': half_height {s['half_height']!r} m is below PyBullet's fixed "
+                          f"{BULLET_MARGIN:g} m collision margin, which turns the rims' cylinders inside out")
+    small = min(scenario.params.rR, scenario.params.rF) + s["rim_offset"]
+    if small <= MIN_RADIUS_MARGINS * BULLET_MARGIN:
+        raise EngineError(f"engine 'pybullet': a rim of radius {small:g} m (params.rR, params.rF plus rim_offset) is "
+                          f"not above {MIN_RADIUS_MARGINS} times PyBullet's fixed {BULLET_MARGIN:g} m collision margin")
+    from .whipple.sim import PyBulletWhippleStepper
+
+    return PyBulletWhippleStepper(scenario, s)
+
+
 # how the engine builds the one-wheel robot (joints, rim geometry, motors, rotor): the model's build
 # knobs; the rest are the engine's own (EngineSpec.settings / model_settings)
 GYROVER_BUILD = ('contact', 'half_height', 'rim_offset', 'mesh_vertices', 'rotor', 'motor_force', 'model', 'carrier_inertia', 'inertia_from_file', 'implicit_cylinder', 'motors_off')
 ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
 GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
+# how the engine builds the bicycle (docs/engines/pybullet.md "The bicycle"): the rims' cylinders and
+# the three URDF loading pitfalls, the robot's Setting objects (the same defaults, so that a
+# model-less schema, every model's knobs merged, is the same for both; contact = mesh is refused
+# for the bicycle); the robot's rotor, motor and floating base are refused in a bicycle run as unknown
+WHIPPLE_BUILD = ('contact', 'half_height', 'rim_offset', 'mesh_vertices', 'inertia_from_file', 'implicit_cylinder',
+                 'motors_off')
+WHIPPLE_KNOBS = {k: SETTINGS[k] for k in WHIPPLE_BUILD}
 
 
 ENGINE = EngineSpec(
     name="pybullet",
-    error_source="Its contact model's: frictional contact with a 1 mm collision margin, first order in the contact time constant, with a floor from its explicit gyroscopic terms and the margin.",
+    error_source="Its contact model's: frictional contact with a 1 mm collision margin, first order in the contact time constant, with a floor from its explicit gyroscopic terms and the margin. On the bicycle the margin alone: it rounds both rims into tori of 1 mm tube radius (errors first order in rho / r; the solver and the contact settings change nothing, dt below 2.5e-4 s a few per cent).",
     summary="contact: a thin cylinder on a plane, Bullet's velocity-level LCP with friction (no constraint)",
     packages=(("pybullet", "pybullet"),),
     knob="dt",
     settings=ENGINE_KNOBS,
-    model_settings={"gyrover": GYROVER_KNOBS},
+    model_settings={"gyrover": GYROVER_KNOBS, "whipple": WHIPPLE_KNOBS},
+    models=("gyrover", "whipple"),
     build=build,
     doc=_DOC,
     style={"color": "C2", "linestyle": "-.", "marker": "^"},
     sweep=(("default", {}, "dt", (2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4, 5e-5)),),
     shown=("solver", "rotor"),
-    free_rotor=lambda settings: settings["rotor"] == "free",
-    supports=frozenset(FEATURES),
-    description_files={"models/gyrover/urdf/gyrowheel_pybullet.urdf": "gyrowheel.engines.pybullet.gyrover.build:urdf"},
-    mapping_roundtrip={"gyrover": "gyrowheel.engines.pybullet.gyrover.mapping:roundtrip_error"},
-    bodies={"gyrover": "gyrowheel.engines.pybullet.gyrover.bodies:read_bodies"},
+    free_rotor=lambda settings: settings.get("rotor") == "free",
+    supports=frozenset(FEATURES) | frozenset(WHIPPLE_FEATURES),
+    description_files={"models/gyrover/urdf/gyrowheel_pybullet.urdf": "gyrowheel.engines.pybullet.gyrover.build:urdf",
+                       "models/whipple/urdf/bicycle_pybullet.urdf": "gyrowheel.engines.pybullet.whipple.build:urdf"},
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.pybullet.gyrover.mapping:roundtrip_error",
+                       "whipple": "gyrowheel.engines.pybullet.whipple.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.pybullet.gyrover.bodies:read_bodies",
+            "whipple": "gyrowheel.engines.pybullet.whipple.bodies:read_bodies"},
     preset=apply_preset,
     importer=quiet_import,
 )

@@ -1,0 +1,236 @@
+"""The bicycle's state row <-> the PyBullet chain's joint state: the only place where this engine
+converts the bicycle's states.
+
+The chain (``build.py``): three slides carry the rear wheel centre, then the joints yaw, roll,
+pitch (each about its axis as turned by the earlier ones: Meijaard's R_B = Rz(yaw) Rx(roll)
+Ry(pitch)); the rear wheel, the front frame (steer) and the front wheel are hinged below::
+
+    jpos = [X, Y, Z - rR, yaw, roll, pitch, rear_wheel, steer, front_wheel]      (9 joints)
+    jvel = d/dt jpos
+
+(X, Y, Z) is the rear wheel centre C_R in PyBullet's world (x forward, y left, z up).
+Meijaard's ground axes (x forward, y right, z down) and PyBullet's differ by a half turn about x:
+p_pybullet = C p_meijaard, C = diag(1, -1, -1) (:data:`C`).
+
+The rims are not knife edges: PyBullet's 1 mm collision margin rounds each contact cylinder
+into a torus (:class:`Rim`: tube radius rho about a circle of radius R = r + offset - rho, plus
+a flat band of half-width hh when the cylinder is thicker than the margin). ``to_engine`` takes
+the positions from :func:`gyrowheel.models.whipple.geometry.bodies` and the velocities from
+:func:`gyrowheel.models.whipple.kinematics.velocities` (the model's own dependent rates), puts
+C_R at the height where the *engine's* rear rim touches the ground (the knife edge's rR cos(roll)
++ rho (1 - cos roll) with the default rim) and gives it the velocity that leaves that rim's
+material contact point at rest; the joint angles and rates are the model's. ``from_engine``
+reads the angles and the independent speeds off the joints (continuous: never wrapped) and the
+rear contact point (x, y) as the knife edge's: rR from C_R in the rear wheel's plane, down the
+yawed-and-rolled frame (independent of C_R's height, so the round trip is exact).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ....models.whipple import geometry as geo
+from ....models.whipple import kinematics as kin
+
+__all__ = ["C", "N_JOINTS", "J", "Rim", "to_engine", "from_engine", "poses", "contact_diagnostics", "roll",
+           "steer", "roundtrip_error", "rims"]
+
+C = np.diag([1.0, -1.0, -1.0])  # Meijaard's ground axes -> PyBullet's world axes (a half turn about x)
+N_JOINTS = 9
+# joint index of each coordinate
+J = {"x": 0, "y": 1, "z": 2, "yaw": 3, "roll": 4, "pitch": 5, "rear_wheel": 6, "steer": 7, "front_wheel": 8}
+_ROW = ("x", "y", "yaw", "roll", "pitch", "steer", "rear_wheel", "front_wheel")
+
+
+@dataclass(frozen=True)
+class Rim:
+    """A wheel's contact rim as PyBullet sees it: a flat band of half-width ``hh`` (along the
+    axle) at radius ``R``, swept by a ball of radius ``rho`` (the collision margin). The knife
+    edge is ``Rim(r)``."""
+
+    R: float
+    hh: float = 0.0
+    rho: float = 0.0
+
+    @classmethod
+    def cylinder(cls, radius: float, half_height: float, margin: float) -> "Rim":
+        return cls(radius - margin, max(half_height - margin, 0.0), margin)
+
+    def offset(self, axle):
+        """The rim's lowest point relative to the wheel centre (N, 3), Meijaard's axes (z down),
+        for unit axles (N, 3): R along the wheel plane's steepest descent, hh along the axle
+        towards the ground, rho straight down."""
+        axle = np.atleast_2d(axle)
+        down = np.array([0.0, 0.0, 1.0])
+        g = down - axle[:, 2:3] * axle
+        n = np.linalg.norm(g, axis=1, keepdims=True)
+        g = np.where(n > 1e-12, g / np.where(n > 1e-12, n, 1.0), down)
+        s = np.where(axle[:, 2:3] >= 0.0, 1.0, -1.0)
+        return self.R * g + self.hh * s * axle + self.rho * down
+
+
+def rims(params, half_height: float, rim_offset: float, margin: float) -> tuple:
+    """(rear, front) :class:`Rim` of the contact cylinders."""
+    return (Rim.cylinder(params.rR + rim_offset, half_height, margin),
+            Rim.cylinder(params.rF + rim_offset, half_height, margin))
+
+
+def to_engine(row, params, rear_rim: Rim | None = None):
+    """(jpos (9,), jvel (9,)) of one state row (x, y, yaw, roll, pitch, steer, rear_wheel,
+    front_wheel, roll_rate, rear_wheel_rate, steer_rate): the pitch and the yaw, pitch and front
+    wheel rates the model's own (kinematics.velocities), C_R where the engine's rear rim
+    (``rear_rim``; default the knife edge) touches the ground and moving so that the rim's
+    material contact point is at rest."""
+    row = np.asarray(row, dtype=float)
+    v = kin.velocities(row, params)
+    rim = rear_rim or Rim(params.rR)
+    axle = v["R_B"][:, 1]
+    off = rim.offset(axle)[0]
+    c_r = np.array(v["C_R"], dtype=float)
+    c_r[2] = -off[2]  # the rim's lowest point on the ground (z down)
+    v_cr = -np.cross(v["w_R"], off)  # the rim's material contact point at rest
+    jpos = np.empty(N_JOINTS)
+    jpos[0:3] = C @ c_r - np.array([0.0, 0.0, params.rR])
+    yaw_d, roll_d, pitch_d, steer_d, rear_d, front_d = v["rates"]
+    jpos[3:] = (row[2], row[3], v["pitch"], row[6], row[5], row[7])
+    jvel = np.empty(N_JOINTS)
+    jvel[0:3] = C @ v_cr
+    jvel[3:] = (yaw_d, roll_d, pitch_d, rear_d, steer_d, front_d)
+    return jpos, jvel
+
+
+def _rear_contact(jpos, params):
+    """(N, 3) Meijaard coordinates of the rear knife edge's contact: rR from C_R along the
+    yawed-and-rolled frame's z (down)."""
+    q = np.atleast_2d(jpos)
+    c_r = (q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C  # C is its own inverse (and symmetric)
+    yaw, roll = q[:, 3], q[:, 4]
+    down = np.column_stack([np.sin(yaw) * np.sin(roll), -np.cos(yaw) * np.sin(roll), np.cos(roll)])
+    return c_r + params.rR * down
+
+
+def from_engine(jpos, jvel, params) -> np.ndarray:
+    """State rows (N, 11) of N engine states: the joint readings (continuous angles), the rear
+    contact point's (x, y) (:func:`_rear_contact`) and the independent speeds (roll, rear wheel
+    and steer rates)."""
+    q = np.atleast_2d(jpos)
+    u = np.atleast_2d(jvel)
+    p_r = _rear_contact(q, params)
+    out = np.empty((len(q), 11))
+    out[:, 0], out[:, 1] = p_r[:, 0], p_r[:, 1]
+    for i, name in enumerate(_ROW[2:], start=2):
+        out[:, i] = q[:, J[name]]
+    out[:, 8] = u[:, J["roll"]]
+    out[:, 9] = u[:, J["rear_wheel"]]
+    out[:, 10] = u[:, J["steer"]]
+    return out
+
+
+def roll(jpos) -> np.ndarray:
+    return np.atleast_2d(jpos)[:, J["roll"]]
+
+
+def steer(jpos) -> np.ndarray:
+    return np.atleast_2d(jpos)[:, J["steer"]]
+
+
+# ------------------------------------------------------------------ poses of engine states (vectorized)
+
+
+def _rot_x(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+
+
+def _rot_y(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+
+def _rot_z(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+
+def _about(d, a):
+    """Rotations (N, 3, 3) by angles a (N,) about the unit vector d (Rodrigues)."""
+    K = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
+    return np.eye(3) + np.sin(a)[:, None, None] * K + (1.0 - np.cos(a))[:, None, None] * (K @ K)
+
+
+def poses(jpos, jvel, params) -> dict:
+    """Meijaard-frame poses and velocities of N engine states, whatever the contacts do (the
+    centre's height and velocity are the engine's own): ``C_R``, ``C_F`` (N, 3), ``R_B``,
+    ``R_H`` (N, 3, 3), ``v_CR``, ``v_CF``, ``w_B``, ``w_H``, ``w_R``, ``w_F`` (N, 3): the
+    formulas of geometry.py and kinematics.py for every row at once, without the rolling
+    constraints (the diagnostics measure how far the engine is from them)."""
+    q = np.atleast_2d(jpos)
+    u = np.atleast_2d(jvel)
+    ref = geo.bodies(np.zeros(8), params)
+    S0 = ref["S_ground"] - ref["C_R"]
+    F0 = ref["C_F"] - ref["C_R"]
+    d = ref["S_ground"] - ref["S_top"]
+    d = d / np.linalg.norm(d)
+    c_r = (q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C
+    v_cr = u[:, 0:3] @ C
+    Rz, Rx, Ry = _rot_z(q[:, J["yaw"]]), _rot_x(q[:, J["roll"]]), _rot_y(q[:, J["pitch"]])
+    R_B = Rz @ Rx @ Ry
+    R_H = R_B @ _about(d, q[:, J["steer"]])
+    ez = np.array([0.0, 0.0, 1.0])
+    w_B = (u[:, J["yaw"], None] * ez + u[:, J["roll"], None] * Rz[:, :, 0]
+           + u[:, J["pitch"], None] * (Rz @ Rx)[:, :, 1])
+    w_H = w_B + u[:, J["steer"], None] * np.einsum("nij,j->ni", R_B, d)
+    w_R = w_B + u[:, J["rear_wheel"], None] * R_B[:, :, 1]
+    w_F = w_H + u[:, J["front_wheel"], None] * R_H[:, :, 1]
+    S = c_r + np.einsum("nij,j->ni", R_B, S0)
+    C_F = S + np.einsum("nij,j->ni", R_H, F0 - S0)
+    v_s = v_cr + np.cross(w_B, S - c_r)
+    v_cf = v_s + np.cross(w_H, C_F - S)
+    return {"C_R": c_r, "C_F": C_F, "R_B": R_B, "R_H": R_H, "v_CR": v_cr, "v_CF": v_cf, "w_B": w_B, "w_H": w_H,
+            "w_R": w_R, "w_F": w_F}
+
+
+def contact_diagnostics(jpos, jvel, params, rear_rim: Rim | None = None, front_rim: Rim | None = None) -> dict:
+    """Per wheel (``rear_``, ``front_``): ``slip`` (m/s, the horizontal speed of the wheel's
+    material point at the engine rim's lowest point), ``penetration`` (m, how far the knife
+    edge's lowest point is below the ground: it includes the rim's rounding, -rho (1 - cos) of
+    the wheel's camber) and ``gap`` (m, the engine rim's lowest point above the ground);
+    ``slip`` and ``penetration``: the larger of the two wheels' (the harness's columns)."""
+    P = poses(jpos, jvel, params)
+    out = {}
+    for w, centre, vc, om, R, r, rim in (("rear", P["C_R"], P["v_CR"], P["w_R"], P["R_B"], params.rR, rear_rim),
+                                         ("front", P["C_F"], P["v_CF"], P["w_F"], P["R_H"], params.rF, front_rim)):
+        axle = R[:, :, 1]
+        knife = Rim(r).offset(axle)
+        off = (rim or Rim(r)).offset(axle)
+        v = vc + np.cross(om, off)
+        out[f"{w}_slip"] = np.hypot(v[:, 0], v[:, 1])
+        out[f"{w}_penetration"] = centre[:, 2] + knife[:, 2]
+        out[f"{w}_gap"] = -(centre[:, 2] + off[:, 2])
+    out["slip"] = np.maximum(out["rear_slip"], out["front_slip"])
+    out["penetration"] = np.maximum(out["rear_penetration"], out["front_penetration"])
+    return out
+
+
+def roundtrip_error(scenario) -> float:
+    """Max abs difference of state rows mapped to the joint state and back (the knife edge and the
+    default rims): the scenario's initial state and two asymmetric ones (models/whipple/scenario.py:
+    roundtrip_states)."""
+    from ....contract import roundtrip_states
+    from .build import BULLET_MARGIN, OPTIONS
+
+    q, u = roundtrip_states(scenario)
+    par = scenario.params
+    err = 0.0
+    for rim in (None, rims(par, OPTIONS["half_height"], OPTIONS["rim_offset"], BULLET_MARGIN)[0]):
+        for i in range(len(q)):
+            row = np.concatenate([q[i], u[i]])
+            jpos, jvel = to_engine(row, par, rim)
+            back = from_engine(jpos, jvel, par)[0]
+            err = max(err, float(np.abs(back - row).max()))
+    return err
