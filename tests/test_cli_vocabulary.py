@@ -148,7 +148,7 @@ def test_compare_sweep_and_bench_take_one_default_engine_set(monkeypatch, tmp_pa
         return [n for n in capabilities.supporting(sc) if engines.is_available(n)[0]]
 
     robot, bike = expect("paper_robot"), expect("whipple_benchmark")
-    assert robot and bike and robot != bike and "kane" in bike
+    assert robot and bike and "kane" in bike  # since issue 20 every engine builds both models
     assert default_engines(scenarios.load("paper_robot"), quiet=True) == robot
     for engines_opt in ([], ["--engines", "all"]):
         got = _captured(monkeypatch, compare, "run_compare")
@@ -162,14 +162,15 @@ def test_compare_sweep_and_bench_take_one_default_engine_set(monkeypatch, tmp_pa
         assert main(["bench", "--scenario", "paper_disk", "--out", str(tmp_path / "b"), "--quiet", *engines_opt]) == 2
         assert got[0][2] == expect("paper_disk")
     capsys.readouterr()
-    # without --quiet the left-out engines are named once, with the reason
+    # without --quiet the left-out engines are named once, with the reason: on a scenario whose
+    # feature some engines lack (friction at the contact: MuJoCo and Drake have no such model)
     got = _captured(monkeypatch, compare, "run_compare")
-    assert main(["compare", "--scenario", "whipple_benchmark", "--out", str(tmp_path / "c")]) == 2
+    assert main(["compare", "--scenario", "paper_robot_friction", "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err.splitlines()
-    lacking = [n for n in engines.ENGINES if n not in capabilities.supporting(scenarios.load("whipple_benchmark"))]
-    assert lacking
-    line = next(x for x in err if x.startswith("not run on whipple_benchmark"))
-    assert line.endswith(": " + ", ".join(lacking)) and "do not build its model" in line
+    lacking = [n for n in engines.ENGINES if n not in capabilities.supporting(scenarios.load("paper_robot_friction"))]
+    assert lacking and got[0][1] == expect("paper_robot_friction")
+    line = next(x for x in err if x.startswith("not run on paper_robot_friction"))
+    assert line.endswith(": " + ", ".join(lacking)) and "lack a feature it uses" in line
 
 
 def test_the_parser_imports_nothing_numerical():
