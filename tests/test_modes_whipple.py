@@ -24,7 +24,7 @@ from gyrowheel.cli import main
 from gyrowheel.harness.modes import run_modes, scenario_at
 from gyrowheel.models.whipple import linear
 from gyrowheel.models.whipple import modes as wm
-from gyrowheel.scenarios import load
+from gyrowheel.scenarios import from_dict, load
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +67,7 @@ def test_fast_weave_is_not_aliased(pin):
     ref = {m.name: m.eig for m in wm.reference_at(s9, "upright")[3]}
     assert ref["weave+"].imag * wm.MONODROMY_T > np.pi  # the case really needs the shorter horizon
     m = wm.measure(s9, "upright", np.radians(wm.DEFAULT_AMPLITUDE_DEG),
-                   lambda s: engines.simulate("pinocchio", s, None, sample=1e-3))
+                   lambda d: engines.simulate("pinocchio", from_dict(d), None, sample=1e-3))
     got = {md.name: md.eig for md in m["modes"]}
     assert m["status"] == "fitted" and m["duration"] < wm.MONODROMY_T
     np.testing.assert_allclose(got["weave+"].imag, ref["weave+"].imag, rtol=1e-6)

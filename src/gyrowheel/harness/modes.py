@@ -231,7 +231,8 @@ def _measured_task(task: dict, sc: Scenario, base: dict) -> list[dict]:
     t0 = time.perf_counter()
     try:
         m = _hook(sc).measure(sc, task["about"], math.radians(task["amplitude_deg"]),
-                              lambda s: engines.simulate(task["engine"], s, task.get("settings") or None, sample=sample))
+                              lambda d: engines.simulate(task["engine"], from_dict(d, source="modes"),
+                                                         task.get("settings") or None, sample=sample))
     except Exception as e:  # an engine failure is a result here, not a crash of the sweep
         return [dict(base, mode="", kind="", re=math.nan, im=math.nan, duration=0.0, weight=math.nan,
                      status=f"run failed: {type(e).__name__}: {e}".replace("\n", " ")[:300])]
@@ -379,8 +380,8 @@ def refine_task(task: dict) -> list[dict]:
     def f(v):
         n[0] += 1
         m = hook.measure(scenario_at(sc, key, v), task["about"], math.radians(task["amplitude_deg"]),
-                         lambda s: engines.simulate(task["engine"], s, task.get("settings") or None,
-                                                    sample=task.get("sample", 1e-3)))
+                         lambda d: engines.simulate(task["engine"], from_dict(d, source="modes"),
+                                                    task.get("settings") or None, sample=task.get("sample", 1e-3)))
         vals = [md.eig.real for md in m["modes"] if md.name == nm]
         if not vals:
             raise ValueError(f"no {nm} mode at {key} = {v:.9g} ({m['status']})")

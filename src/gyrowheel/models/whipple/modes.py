@@ -119,22 +119,21 @@ def boundaries(sc, about: str, key: str, values, at) -> list[dict]:
     return sorted(out, key=lambda b: b["value"])
 
 
-def perturbed(sc, key: str, eps: float, duration: float):
+def perturbed(sc, key: str, eps: float, duration: float) -> dict:
     """The upright straight run at the scenario's speed, ``key`` (one of STATE) perturbed by
-    ``eps`` (rad or rad/s), no input torques, over ``duration`` s."""
-    from ...scenarios import from_dict
-
+    ``eps`` (rad or rad/s), no input torques, over ``duration`` s: a scenario dict (the harness
+    makes the Scenario; models sit below the scenarios layer)."""
     d = sc.to_dict()
     d["initial"] = {"v": float(sc.initial.v), key: float(eps)}
     d["inputs"] = {}
     d["duration"] = float(duration)
     d.pop("controller", None)
-    return from_dict(d, source=sc.source or "modes")
+    return d
 
 
 def measure(sc, about: str, amplitude_rad: float, simulate, T: float = MONODROMY_T) -> dict:
-    """The engine's modes about the upright run (the module docstring): ``simulate(scenario)``
-    runs the engine and returns its Trajectory. Returns {"modes": [Mode], "duration": T,
+    """The engine's modes about the upright run (the module docstring): ``simulate(d)`` runs the
+    engine on the scenario dict ``d`` and returns its Trajectory. Returns {"modes": [Mode], "duration": T,
     "multipliers": the monodromy's eigenvalues, "status": "fitted" or why not}."""
     if about not in ABOUT:
         raise ValueError(f"--about: the bicycle's operating point is upright, got {about!r}")
