@@ -6,7 +6,9 @@ conversion: ``mapping.py``; the stepper (``Simulator.AdvanceTo``,
 the discrete plant in chunks with a state logger, the continuous plant to each sample with
 Drake's error-controlled integrator): ``sim.py``. Every default below was chosen by measurement
 (bench/drake_study.py); the reasons are in docs/engines/drake.md ("Settings"), which each help
-line points to.
+line points to. The Whipple bicycle (model ``whipple``): ``whipple/`` (build, mapping, sim,
+bodies as the robot's ``gyrover/``), its settings ``WHIPPLE_KNOBS`` and ``whipple_options``; its
+study in docs/engines/drake.md "The bicycle".
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from ...contract import EngineSpec, SettingsError
 from ...settings import Setting
 from .gyrover.build import APPROXIMATIONS, CONTACT_MODELS, GEOMETRIES, SAP_FAMILY, model_options, motors
 
-__all__ = ["ENGINE", "SETTINGS", "model_options", "motors", "INTEGRATORS", "DOC"]
+__all__ = ["ENGINE", "SETTINGS", "model_options", "whipple_options", "motors", "INTEGRATORS", "DOC", "WHIPPLE_KNOBS"]
 
 DOC = "docs/engines/drake.md"
 # Drake's error-controlled integrators (systems::analysis, GetIntegrationSchemes()); the fixed-step
@@ -97,7 +99,29 @@ SETTINGS = {
 }
 
 
+def whipple_options(settings: dict) -> dict:
+    """The bicycle's SDF options of the effective settings (whipple/build.py: OPTIONS)."""
+    s = settings
+
+    def d(name):
+        return None if s[name] == "default" else s[name]
+
+    return {"rim": s["rim"], "rim_halfwidth": s["rim_halfwidth"], "stiffness": d("stiffness"),
+            "dissipation": d("dissipation"), "relaxation_time": d("relaxation_time"), "friction": s["friction"],
+            "hydroelastic_modulus": s["hydroelastic_modulus"] if s["hydroelastic_modulus"] > 0 else None,
+            "resolution_hint": s["resolution_hint"]}
+
+
 def build(scenario, settings: dict):
+    if getattr(scenario, "model", "gyrover") == "whipple":
+        from .whipple.sim import DrakeWhippleStepper
+
+        if settings["contact_model"] == "hydroelastic" and settings["hydroelastic_modulus"] <= 0:
+            raise SettingsError("engine 'drake': contact_model = hydroelastic needs hydroelastic_modulus > 0 "
+                                f"(a compliant rim; {DOC}#geometry)")
+        if settings["stiffness"] == 0.0:
+            raise SettingsError("engine 'drake': stiffness must be positive (or default)")
+        return DrakeWhippleStepper(scenario, settings, whipple_options(settings))
     from .gyrover.sim import DrakeStepper
 
     if settings["contact_model"] == "hydroelastic" and settings["hydroelastic_modulus"] <= 0:
@@ -126,6 +150,18 @@ def build(scenario, settings: dict):
 GYROVER_BUILD = ('rim', 'rim_halfwidth', 'motors', 'pd_kp', 'pd_kd', 'tilt_armature', 'tilt_omega', 'rotor_armature', 'rotor_rate', 'height')
 ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
 GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
+# how the engine builds the bicycle (docs/engines/drake.md "The bicycle"): the rims' geometry and the
+# initial height, with the robot's defaults and choices (so that a model-less schema, every model's
+# knobs merged, parses the same for both); the contact and plant knobs are the engine's
+B = "the-bicycle"
+WHIPPLE_KNOBS = {
+    "rim": Setting("ellipsoid", _h("both rims' collision geometry: ellipsoid (a knife edge) | cylinder | sphere", B),
+                   str, choices=GEOMETRIES),
+    "rim_halfwidth": Setting(1e-3, _h("half-width of the rims' geometry, m", B), float, positive=True),
+    "height": Setting("knife", _h("initial rear wheel centre height: knife (rR above the rear contact) | rest "
+                                  "(pressed in by the rear wheel's static load / stiffness)", B), str,
+                      choices=("knife", "rest")),
+}
 
 
 def _unused(settings: dict) -> frozenset:
@@ -137,12 +173,13 @@ def _unused(settings: dict) -> frozenset:
 
 ENGINE = EngineSpec(
     name="drake",
-    error_source='The discrete plant treats the gyroscopic terms explicitly (the 19 Hz nutation grows at w^2 dt / 2 per second: large at dt 1 ms, small only near 25 us); the continuous plant is limited by its regularized friction (the wheel creeps in proportion to the stiction tolerance).',
+    error_source='The discrete plant treats the gyroscopic terms explicitly (the 19 Hz nutation grows at w^2 dt / 2 per second: large at dt 1 ms, small only near 25 us); the continuous plant is limited by its regularized friction (the wheel creeps in proportion to the stiction tolerance). On the bicycle (no fast rotor) the errors of the discrete plant are first order in dt (its semi-implicit Euler step), not of its contact.',
     summary="frictional contact of a knife-edge rim in Drake's MultibodyPlant (discrete SAP or continuous)",
     packages=(("drake", "pydrake"),),
     knob="dt",
     settings=ENGINE_KNOBS,
-    model_settings={"gyrover": GYROVER_KNOBS},
+    model_settings={"gyrover": GYROVER_KNOBS, "whipple": WHIPPLE_KNOBS},
+    models=("gyrover", "whipple"),
     build=build,
     doc=DOC,
     style={"color": "C5", "linestyle": "-.", "marker": "v"},
@@ -151,8 +188,11 @@ ENGINE = EngineSpec(
            ("continuous radau3", {"plant": "continuous", "integrator": "radau3"}, "accuracy", (1e-2, 1e-3, 1e-4))),
     shown=("plant", "approximation", "integrator"),
     unused=_unused,
-    supports=frozenset({"inputs.T1eq", "inputs.T2"}),
-    description_files={"models/gyrover/sdf/gyrowheel_drake.sdf": "gyrowheel.engines.drake.gyrover.build:robot_sdf"},
-    mapping_roundtrip={"gyrover": "gyrowheel.engines.drake.gyrover.mapping:roundtrip_error"},
-    bodies={"gyrover": "gyrowheel.engines.drake.gyrover.bodies:read_bodies"},
+    supports=frozenset({"inputs.T1eq", "inputs.T2", "inputs.T_phi", "inputs.T_delta", "inputs.T_theta"}),
+    description_files={"models/gyrover/sdf/gyrowheel_drake.sdf": "gyrowheel.engines.drake.gyrover.build:robot_sdf",
+                       "models/whipple/sdf/bicycle.sdf": "gyrowheel.engines.drake.whipple.build:bicycle_sdf"},
+    mapping_roundtrip={"gyrover": "gyrowheel.engines.drake.gyrover.mapping:roundtrip_error",
+                       "whipple": "gyrowheel.engines.drake.whipple.mapping:roundtrip_error"},
+    bodies={"gyrover": "gyrowheel.engines.drake.gyrover.bodies:read_bodies",
+            "whipple": "gyrowheel.engines.drake.whipple.bodies:read_bodies"},
 )
