@@ -235,23 +235,29 @@ def _models_default_scenario(model: str) -> str:
 
 def cmd_demo(args) -> int:
     """The README's main job: the paper's figures from the reference (robot and disk, 10 s), every
-    installed engine against the reference on paper_robot and paper_disk over 3 s, the report."""
+    installed engine against the reference on paper_robot and paper_disk over --duration (3 s)
+    and on the bicycle benchmark (whipple_benchmark) over 5 s (the horizon of its goals, issue
+    20; --duration when given), the report with both models' verdicts."""
     from .. import engines, scenarios
     from ..harness.compare import run_compare, text_table, to_doc, write_compare
     from ..harness.figures import model_figures
     from ..harness.report import write_report
 
     out = out_dir(args.out, args)
+    args.duration_given = args.duration is not None
+    if args.duration is None:
+        args.duration = 3.0
     for name in ("paper_robot", "paper_disk"):
         sc = scenarios.load(name)
         traj = engines.simulate("kane", sc)
         f = traj.write_csv(out / "reference" / f"{name}_kane.csv", parents=True)  # inside the tool's own folder
         figs = model_figures(traj, out / "reference" / "figures", prefix=f"{name}_")
         print(f"{f}: {traj.stop.reason} at {traj.stop.t:g} s; figures {', '.join(p.name for p in figs)}")
-    for name in ("paper_robot", "paper_disk"):
+    for name, horizon in (("paper_robot", args.duration), ("paper_disk", args.duration),
+                          ("whipple_benchmark", args.duration if args.duration_given else 5.0)):
         sc = scenarios.load(name)
         with budgets(args):
-            cmp = run_compare(sc, default_engines(sc, args.quiet), duration=args.duration,
+            cmp = run_compare(sc, default_engines(sc, args.quiet), duration=horizon,
                               repeats=args.repeats, quiet=args.quiet)
         cmp.command = ["gyrowheel"] + sys.argv[1:]
         write_compare(cmp, out / f"compare_{name}")
@@ -310,10 +316,12 @@ def add_commands(sub) -> None:
     add_quiet(p, "plot prints only the files it wrote")
     p.set_defaults(func=cmd_plot)
 
-    p = sub.add_parser("demo", help="the main job: the paper's robot and disk with every engine, and the report",
+    p = sub.add_parser("demo", help="the main job: the paper's robot and disk and the bicycle benchmark with every "
+                       "engine, and the report",
                        description="Run the built-in default comparison and write trajectories, figures and report.")
     p.add_argument("--out", default="out", help="output directory (default: out)")
-    p.add_argument("--duration", type=positive("--duration"), default=3.0, help="comparison horizon, s (default 3)")
+    p.add_argument("--duration", type=positive("--duration"), default=None,
+                   help="comparison horizon, s (default 3; the bicycle's 5)")
     p.add_argument("--repeats", type=count("--repeats"), default=DEFAULT_REPEATS,
                    help=f"timed repeats per engine (default {DEFAULT_REPEATS})")
     add_budget_options(p, force=False, parents=False)  # --max-wall, --max-steps, --max-samples of each run

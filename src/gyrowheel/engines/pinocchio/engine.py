@@ -52,7 +52,7 @@ GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
 
 ENGINE = EngineSpec(
     name="pinocchio",
-    error_source="A constraint engine (Lagrange + the paper's projection): it agrees with the reference to the integrator's tolerance.",
+    error_source="A constraint engine (Lagrange, the rolling constraints projected onto the independent speeds: the paper's Eq. 18-20 for the robot, the same projection for the bicycle): it agrees with the reference to the integrator's tolerance.",
     summary="minimal-coordinate chain (Pinocchio crba/rnea), rolling imposed by projection onto u",
     packages=(("pin", "pinocchio"),),
     knob="rtol",
