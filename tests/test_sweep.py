@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import math
 
+import numpy as np
 import pytest
 
 from gyrowheel import scenarios
@@ -154,3 +155,24 @@ def test_one_out_holds_one_horizon(tmp_path, capsys):
         assert len(list(csv.DictReader(fh))) == 6
     assert main(["sweep", "--scenario", "paper_disk", "--grid", "initial.u3=5,6", "--engines", "kane",
                  "--workers", "0", "--duration", "0.05", "--out", str(g), "--quiet", "--no-plots"]) == 2
+
+
+def test_a_bicycle_reference_restarted_mid_run_near_its_domain_edge_does_not_divide_by_zero():
+    """A regression: the atlas point v = 1 m/s, roll rate 0.7 rad/s (the bicycle falls, |steer|
+    reaching 90 deg at 0.68 s), its conditioning probe run under a wall budget (which makes the
+    run loop restart the compiled integrator at 0.511 s): its initial-step trial state landed
+    where the pitch's Newton derivative or the constraint matrix's pivot was exactly zero, a
+    ZeroDivisionError from compiled code that failed the sweep's task. Now such a trial state is
+    NaN, which the integrator rejects, and the run stops at its event."""
+    from gyrowheel import engines, scenarios
+    from gyrowheel.harness import conditioning as cond
+    from gyrowheel.kane.engine import REFERENCE_SETTINGS
+
+    d = scenarios.load("whipple_benchmark").to_dict()
+    d["initial"].update(v=1.0, roll_rate=0.7)
+    d["duration"] = 2.0
+    sp = scenarios.from_dict(d)
+    tp = engines.simulate("kane", cond.perturbed(sp, 1e-7), REFERENCE_SETTINGS, sample=1e-3, max_wall_s=3600.0)
+    assert tp.stop.reason == "domain" and 0.6 < tp.stop.t < 0.7, tp.stop
+    ref = engines.simulate("kane", sp, REFERENCE_SETTINGS, sample=1e-3, max_wall_s=3600.0)
+    np.testing.assert_allclose(tp.stop.t, ref.stop.t, atol=1e-4)  # a 1e-7 rad probe moves the event little

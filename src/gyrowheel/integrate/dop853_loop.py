@@ -87,7 +87,9 @@ def initial_step_select(f0, f1, scale, d1, h0, t0, t_end, max_step):
     """The second half of the initial step (order 7), from :func:`initial_step_trial`'s values
     and f1 = rhs(t0 + h0, x1)."""
     d2 = rms(f1 - f0, scale) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
+    if not math.isfinite(d2):  # the trial state left the model's domain (a NaN right-hand side)
+        h1 = h0 * 1e-3
+    elif d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
         h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
@@ -191,6 +193,8 @@ def solve(rhs, events, project, n, n_events, do_project, p, aux, t0, x0, h_in, t
         h = h_in
     elif h_in > 0.0:
         h = h_in
+    elif t_end <= t:  # nothing to integrate (an advance to where the run already is): no step,
+        h = 0.0       # and no initial-step estimate, whose h0 = t_end - t0 = 0 divided by zero
     else:
         h0, x1, scale, d1 = initial_step_trial(t, x, f, t_end, rtol, atol)
         f1 = np.empty(n)

@@ -48,11 +48,13 @@ def pitch(phi, delta, guess, p):
     th = guess
     for _ in range(NEWTON_MAXIT):
         h, dh = gen.holonomic(phi, th, delta, p)
+        if dh == 0.0:  # a turning point of the contact height (a trial state far off): no solution here
+            return th * np.nan
         step = h / dh
         th = th - step
         if abs(step) < 1e-9:
             h, dh = gen.holonomic(phi, th, delta, p)
-            return th - h / dh
+            return th - h / dh if dh != 0.0 else th * np.nan
     return th * np.nan
 
 
@@ -74,6 +76,11 @@ def _solve3(A, b, out):
                 A[col, j], A[piv, j] = A[piv, j], A[col, j]
             for j in range(k):
                 b[col, j], b[piv, j] = b[piv, j], b[col, j]
+        if A[col, col] == 0.0:  # singular (a degenerate configuration): NaN, which the integrator rejects
+            for j in range(k):
+                for r in range(n):
+                    out[r, j] = A[col, col] * np.nan
+            return
         for r in range(col + 1, n):
             f = A[r, col] / A[col, col]
             for j in range(col, n):
