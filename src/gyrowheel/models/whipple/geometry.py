@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-__all__ = ["rot_x", "rot_y", "rot_z", "about", "bodies", "N_RIM"]
+__all__ = ["rot_x", "rot_y", "rot_z", "about", "rots", "abouts", "bodies", "N_RIM"]
 
 N_RIM = 48
 
@@ -43,6 +43,27 @@ def about(d: np.ndarray, a: float) -> np.ndarray:
     d = np.asarray(d, float) / np.linalg.norm(d)
     K = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
     return np.eye(3) + math.sin(a) * K + (1.0 - math.cos(a)) * (K @ K)
+
+
+def rots(axis: int, a) -> np.ndarray:
+    """Rotations (N, 3, 3) by the angles ``a`` (N,) about ground axis ``axis`` (0 x, 1 y, 2 z): the
+    vectorised rot_x, rot_y, rot_z (the engines' mappings, every row at once)."""
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    if axis == 0:
+        rows = ((o, z, z), (z, c, -s), (z, s, c))
+    elif axis == 1:
+        rows = ((c, z, s), (z, o, z), (-s, z, c))
+    else:
+        rows = ((c, -s, z), (s, c, z), (z, z, o))
+    return np.stack([np.stack(r, -1) for r in rows], -2)
+
+
+def abouts(d, a) -> np.ndarray:
+    """Rotations (N, 3, 3) by the angles ``a`` (N,) about the unit vector ``d`` (Rodrigues): the
+    vectorised :func:`about`."""
+    K = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
+    return np.eye(3) + np.sin(a)[:, None, None] * K + (1.0 - np.cos(a))[:, None, None] * (K @ K)
 
 
 def bodies(row, params) -> dict:

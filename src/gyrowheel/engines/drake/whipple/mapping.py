@@ -78,24 +78,6 @@ def from_engine(coords, rates, params) -> np.ndarray:
     return out
 
 
-def _rot(axis: int, a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    if axis == 0:
-        rows = ((o, z, z), (z, c, -s), (z, s, c))
-    elif axis == 1:
-        rows = ((c, z, s), (z, o, z), (-s, z, c))
-    else:
-        rows = ((c, -s, z), (s, c, z), (z, z, o))
-    return np.stack([np.stack(r, -1) for r in rows], -2)
-
-
-def _about(d, a):
-    """Rotations (N, 3, 3) by angles a (N,) about the unit vector d (Rodrigues)."""
-    K = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
-    return np.eye(3) + np.sin(a)[:, None, None] * K + (1.0 - np.cos(a))[:, None, None] * (K @ K)
-
-
 def poses(coords, rates, params) -> dict:
     """Poses and velocities of N joint states, whatever the contacts do (the centre's height and
     velocity are the engine's own): ``C_R``, ``C_F`` (N, 3), ``R_B``, ``R_H`` (N, 3, 3), ``v_CR``,
@@ -111,9 +93,9 @@ def poses(coords, rates, params) -> dict:
     d = d / np.linalg.norm(d)
     c_r = c[:, 0:3] - np.array([0.0, 0.0, params.rR])
     v_cr = u[:, 0:3]
-    Rz, Rx, Ry = _rot(2, c[:, ix["yaw"]]), _rot(0, c[:, ix["roll"]]), _rot(1, c[:, ix["pitch"]])
+    Rz, Rx, Ry = geo.rots(2, c[:, ix["yaw"]]), geo.rots(0, c[:, ix["roll"]]), geo.rots(1, c[:, ix["pitch"]])
     R_B = Rz @ Rx @ Ry
-    R_H = R_B @ _about(d, c[:, ix["steer"]])
+    R_H = R_B @ geo.abouts(d, c[:, ix["steer"]])
     ez = np.array([0.0, 0.0, 1.0])
     w_B = (u[:, ix["yaw"], None] * ez + u[:, ix["roll"], None] * Rz[:, :, 0]
            + u[:, ix["pitch"], None] * (Rz @ Rx)[:, :, 1])

@@ -106,30 +106,6 @@ def steer(qpos) -> np.ndarray:
 # ------------------------------------------------------------------ poses of MuJoCo states (vectorized)
 
 
-def _rot_x(a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
-
-
-def _rot_y(a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-
-
-def _rot_z(a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
-
-
-def _about(d, a):
-    """Rotations (N, 3, 3) by angles a (N,) about the unit vector d (Rodrigues)."""
-    K = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
-    return np.eye(3) + np.sin(a)[:, None, None] * K + (1.0 - np.cos(a))[:, None, None] * (K @ K)
-
-
 def poses(qpos, qvel, params) -> dict:
     """Meijaard-frame poses and velocities of N engine states, whatever the contacts do (the
     centre's height and velocity are the engine's own): ``C_R``, ``C_F`` (N, 3) the wheel
@@ -146,9 +122,9 @@ def poses(qpos, qvel, params) -> dict:
     d = d / np.linalg.norm(d)
     c_r = (q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C
     v_cr = u[:, 0:3] @ C
-    Rz, Rx, Ry = _rot_z(q[:, ix["yaw"]]), _rot_x(q[:, ix["roll"]]), _rot_y(q[:, ix["pitch"]])
+    Rz, Rx, Ry = geo.rots(2, q[:, ix["yaw"]]), geo.rots(0, q[:, ix["roll"]]), geo.rots(1, q[:, ix["pitch"]])
     R_B = Rz @ Rx @ Ry
-    R_H = R_B @ _about(d, q[:, ix["steer"]])
+    R_H = R_B @ geo.abouts(d, q[:, ix["steer"]])
     ez = np.array([0.0, 0.0, 1.0])
     x_yaw = Rz[:, :, 0]
     y_roll = (Rz @ Rx)[:, :, 1]

@@ -139,30 +139,6 @@ def steer(jpos) -> np.ndarray:
 # ------------------------------------------------------------------ poses of engine states (vectorized)
 
 
-def _rot_x(a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
-
-
-def _rot_y(a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-
-
-def _rot_z(a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
-
-
-def _about(d, a):
-    """Rotations (N, 3, 3) by angles a (N,) about the unit vector d (Rodrigues)."""
-    K = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
-    return np.eye(3) + np.sin(a)[:, None, None] * K + (1.0 - np.cos(a))[:, None, None] * (K @ K)
-
-
 def poses(jpos, jvel, params) -> dict:
     """Meijaard-frame poses and velocities of N engine states, whatever the contacts do (the
     centre's height and velocity are the engine's own): ``C_R``, ``C_F`` (N, 3), ``R_B``,
@@ -178,9 +154,9 @@ def poses(jpos, jvel, params) -> dict:
     d = d / np.linalg.norm(d)
     c_r = (q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C
     v_cr = u[:, 0:3] @ C
-    Rz, Rx, Ry = _rot_z(q[:, J["yaw"]]), _rot_x(q[:, J["roll"]]), _rot_y(q[:, J["pitch"]])
+    Rz, Rx, Ry = geo.rots(2, q[:, J["yaw"]]), geo.rots(0, q[:, J["roll"]]), geo.rots(1, q[:, J["pitch"]])
     R_B = Rz @ Rx @ Ry
-    R_H = R_B @ _about(d, q[:, J["steer"]])
+    R_H = R_B @ geo.abouts(d, q[:, J["steer"]])
     ez = np.array([0.0, 0.0, 1.0])
     w_B = (u[:, J["yaw"], None] * ez + u[:, J["roll"], None] * Rz[:, :, 0]
            + u[:, J["pitch"], None] * (Rz @ Rx)[:, :, 1])
