@@ -176,3 +176,22 @@ def test_a_bicycle_reference_restarted_mid_run_near_its_domain_edge_does_not_div
     assert tp.stop.reason == "domain" and 0.6 < tp.stop.t < 0.7, tp.stop
     ref = engines.simulate("kane", sp, REFERENCE_SETTINGS, sample=1e-3, max_wall_s=3600.0)
     np.testing.assert_allclose(tp.stop.t, ref.stop.t, atol=1e-4)  # a 1e-7 rad probe moves the event little
+
+
+def test_pinocchio_bicycle_near_its_domain_edge_does_not_divide_by_zero():
+    """A regression from the bicycle atlas: Pinocchio at v = 2.5 m/s, roll rate 0.1 rad/s (the
+    bicycle falls, |steer| reaching 90 deg at 1.82 s): a trial state with the front wheel lying
+    flat divided by zero in its compiled pitch Newton step, contact point or mass-matrix
+    Cholesky; now NaN, rejected by the integrator, and the run stops at the event as the
+    reference does."""
+    from gyrowheel import engines, scenarios
+    from gyrowheel.kane.engine import REFERENCE_SETTINGS
+
+    pytest.importorskip("pinocchio")
+    d = scenarios.load("whipple_benchmark").to_dict()
+    d["initial"].update(v=2.5, roll_rate=0.1)
+    sp = scenarios.from_dict(d)
+    tr = engines.simulate("pinocchio", sp, {}, sample=1e-3, max_wall_s=3600.0)
+    ref = engines.simulate("kane", sp, REFERENCE_SETTINGS, sample=1e-3)
+    assert tr.stop.reason == ref.stop.reason == "domain"
+    np.testing.assert_allclose(tr.stop.t, ref.stop.t, atol=1e-6)  # measured 1.82032 s for both

@@ -119,7 +119,11 @@ def _newton(ws, ip, tF, RF, tB, RB, rF):
     dx, dy = tF[0] - tB[0], tF[1] - tB[1]
     dCz = ex * dy - ey * dx  # (e x (C_F - C_R))_z
     daz = ex * ay - ey * ax  # (e x a)_z
+    if not n > 0.0:  # the front wheel lying flat (a trial state far off): no contact point, no step
+        return math.nan
     dh = dCz - rF * az * daz / n
+    if dh == 0.0:  # a turning point of the contact height: no Newton step (NaN: the caller gives up)
+        return math.nan
     step = h / dh
     ws[_Q + ip] -= step
     return step
@@ -133,7 +137,10 @@ def _contact(t, R, r, ws, o):
     n = math.sqrt(gx * gx + gy * gy + gz * gz)
     ws[o], ws[o + 1], ws[o + 2] = t[0], t[1], t[2]
     ws[o + 3], ws[o + 4], ws[o + 5] = ax, ay, az
-    ws[o + 6], ws[o + 7], ws[o + 8] = gx / n, gy / n, gz / n
+    if n > 0.0:
+        ws[o + 6], ws[o + 7], ws[o + 8] = gx / n, gy / n, gz / n
+    else:  # a wheel lying flat has no lowest point: NaN, which the integrator rejects
+        ws[o + 6] = ws[o + 7] = ws[o + 8] = math.nan
     ws[o + 9] = n
     for i in range(3):
         ws[o + 10 + i] = ws[o + i] + r * ws[o + 6 + i]
@@ -265,20 +272,34 @@ def _post(M, b, S, iq, ws, out):
             for k in range(8):
                 s += S[k, r] * MS[k, c]
             A[r, c] = s
-    l00 = math.sqrt(A[0, 0])
+    # Cholesky of the reduced mass matrix; a pivot that is not positive (a trial state far off the
+    # manifold, where the projection degenerates) gives NaN, which the integrator rejects, instead
+    # of a ZeroDivisionError from compiled code (the bicycle atlas's point v = 2.5 m/s, 0.1 rad/s)
+    for k in range(8):
+        out[k] = ws[_V + iq[k]]
+    l00 = math.sqrt(A[0, 0]) if A[0, 0] > 0.0 else 0.0
+    if not l00 > 0.0:
+        out[8] = out[9] = out[10] = math.nan
+        return
     l10 = A[1, 0] / l00
     l20 = A[2, 0] / l00
-    l11 = math.sqrt(A[1, 1] - l10 * l10)
+    d11 = A[1, 1] - l10 * l10
+    if not d11 > 0.0:
+        out[8] = out[9] = out[10] = math.nan
+        return
+    l11 = math.sqrt(d11)
     l21 = (A[2, 1] - l20 * l10) / l11
-    l22 = math.sqrt(A[2, 2] - l20 * l20 - l21 * l21)
+    d22 = A[2, 2] - l20 * l20 - l21 * l21
+    if not d22 > 0.0:
+        out[8] = out[9] = out[10] = math.nan
+        return
+    l22 = math.sqrt(d22)
     z0 = f[0] / l00
     z1 = (f[1] - l10 * z0) / l11
     z2 = (f[2] - l20 * z0 - l21 * z1) / l22
     x2 = z2 / l22
     x1 = (z1 - l21 * x2) / l11
     x0 = (z0 - l10 * x1 - l20 * x2) / l00
-    for k in range(8):
-        out[k] = ws[_V + iq[k]]
     out[8], out[9], out[10] = x0, x1, x2
 
 
