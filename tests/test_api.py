@@ -153,3 +153,12 @@ def test_readme_shows_the_generated_capability_table():
     while j < len(lines) and lines[j].startswith("|"):
         j += 1
     assert "\n".join(lines[i:j]) in (ROOT / "README.md").read_text()
+
+
+def test_a_scenario_name_the_system_refuses_is_a_value_error():
+    """Found by the long fuzz profile after the stop's fixes (bench/results/fuzz_commands_2026-12-20.json):
+    load_scenario('x' * 300) was an OSError (ENAMETOOLONG from pathlib's is_file), not a
+    ValueError naming the scenario; a name with a NUL byte likewise."""
+    for bad in ("x" * 300, "a\x00b"):
+        with pytest.raises(ValueError, match="scenario"):
+            gyrowheel.load_scenario(bad)

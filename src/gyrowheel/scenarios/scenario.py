@@ -189,6 +189,15 @@ def coerce(scenario, duration: float | None = None) -> Scenario:
 def load(name_or_path) -> Scenario:
     """A built-in by name, or a TOML file by path (anything ending in .toml or naming a file)."""
     s = str(name_or_path)
-    if s.endswith(".toml") or Path(s).is_file() or "/" in s:
+    if s.endswith(".toml") or _is_file(s) or "/" in s:
         return load_file(s)
     return builtin(s)
+
+
+def _is_file(s: str) -> bool:
+    """Whether ``s`` names a regular file; False where the system refuses the name (over 255
+    bytes: ENAMETOOLONG, which pathlib's is_file raises), so that it is judged as a name."""
+    try:
+        return Path(s).is_file()
+    except (OSError, ValueError):  # ValueError: an embedded NUL
+        return False
