@@ -1,7 +1,7 @@
 """Ctrl-C and SIGTERM from the command's first line of Python on: never a traceback.
 
-A signal that lands while a module is being imported (numpy, an engine) is deferred to the end
-of that import: raised inside it, it left a half-initialised module and an ImportError
+A signal that lands while a module is being imported during start-up (the CLI's own modules, and
+what they import before the command runs) is deferred to the end of that import: raised inside it, it left a half-initialised module and an ImportError
 traceback instead of an interruption (fuzzing defect D13, docs/reliability.md). The deferral
 polls every 10 ms with SIGALRM until no import is on the stack, then raises what the usual
 handler raises: KeyboardInterrupt for Ctrl-C, :class:`Terminated` for SIGTERM, which the command
@@ -30,6 +30,7 @@ class Terminated(KeyboardInterrupt):
 
 
 _pending: list = []  # the exception class of a deferred signal
+_state = {"defer": True}  # deferral is for the start-up imports only (stop_deferring when the command runs)
 
 
 def _in_import(frame) -> bool:
@@ -47,7 +48,7 @@ def _exception(signum: int):
 
 def _on_signal(signum, frame):
     exc = _exception(signum)
-    importing = _in_import(frame)
+    importing = _state["defer"] and _in_import(frame)
     if not importing:  # at once, as Python's own handler
         _pending.clear()
         signal.setitimer(signal.ITIMER_REAL, 0.0)
@@ -74,6 +75,22 @@ def _on_alarm(signum, frame):
     raise exc()
 
 
+def stop_deferring() -> None:
+    """The command starts its work: from here on a signal is raised at once, as Python's own
+    handler does (a deferral inside the command's own imports left a timer armed across an engine
+    handler's raise, and could fire during shutdown); a signal still pending from the start-up
+    imports is raised now."""
+    _state["defer"] = False
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+    except (ValueError, OSError):
+        pass
+    if _pending:
+        exc = _pending.pop()
+        _pending.clear()
+        raise exc()
+
+
 def install():
     """Install the handlers (main thread only); returns a function that puts the previous ones
     back (a no-op where nothing was installed)."""
@@ -89,9 +106,12 @@ def install():
     except (ValueError, OSError):  # not the main thread (signal.signal refuses): leave them
         return lambda: None
 
+    _state["defer"] = True
+
     def restore():
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         _pending.clear()
+        _state["defer"] = True
         for s, h in old.items():
             if h is not None:
                 signal.signal(s, h)

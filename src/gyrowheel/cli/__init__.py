@@ -130,6 +130,7 @@ def _main(args, clean_text) -> int:
     from .common import engine_log
 
     try:
+        interrupts.stop_deferring()  # the command runs: signals at once, as Python's own handler
         with engine_log(bool(getattr(args, "quiet", False))):
             return int(args.func(args) or 0)
     except Exception as e:  # noqa: BLE001 - sorted below; anything else is re-raised
