@@ -22,6 +22,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import require_engine
+from whipple_helpers import Linearised, body_jacobians, mass_matrix_from_bodies
+from whipple_helpers import custom as _custom
+from whipple_helpers import fit_weave as _fit
+from whipple_helpers import line as _line
+from whipple_helpers import states as _states
 
 from gyrowheel import engines, metrics, scenarios
 from gyrowheel.contract import SettingsError
@@ -30,7 +35,7 @@ from gyrowheel.models.whipple import geometry as geo
 from gyrowheel.models.whipple import kinematics as kin
 from gyrowheel.models.whipple import linear
 from gyrowheel.models.whipple.bodies import bodies as body_table
-from gyrowheel.models.whipple.dynamics import energy, pitch
+from gyrowheel.models.whipple.dynamics import energy
 from gyrowheel.models.whipple.packed import pack
 from gyrowheel.models.whipple.params import BENCHMARK
 
@@ -51,29 +56,6 @@ def dk():
 def _bench():
     return scenarios.load("whipple_benchmark")
 
-
-def _custom(duration, **initial_and_inputs):
-    inputs = {k: initial_and_inputs.pop(k) for k in ("T_phi", "T_delta", "T_theta") if k in initial_and_inputs}
-    events = {"fall_angle_deg": initial_and_inputs.pop("fall_angle_deg")} if "fall_angle_deg" in initial_and_inputs \
-        else {}
-    return scenarios.from_dict({"model": "whipple", "name": "custom", "duration": duration,
-                                "initial": initial_and_inputs, "inputs": inputs, "events": events})
-
-
-def _states(params, n=4, seed=3):
-    """Asymmetric state rows (every coordinate and speed nonzero, roll of both signs), the pitch
-    solved from the contact constraint."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for i in range(n):
-        roll = (-1) ** i * rng.uniform(0.05, 0.4)
-        steer = rng.uniform(-0.4, 0.4)
-        row = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-3, 3), roll, 0.0, steer,
-                        rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-1, 1), rng.uniform(-30, -5),
-                        rng.uniform(-2, 2)])
-        row[4] = pitch(roll, steer, 0.0, pack(params))
-        out.append(row)
-    return out
 
 
 def _at(dk, params, row):
@@ -170,34 +152,9 @@ def test_masses_and_centres_read_back(dk, params):
 
 
 def _jacobians(params, c, h=1e-3):
-    """Mass-centre velocity and angular velocity Jacobians (3 x 9 each, build.JOINTS order) of the
-    four bodies from the model's geometry (geometry.bodies) and body table alone, by fourth-order
-    central differences in the joint coordinates."""
-    tab = {b.name: b for b in body_table(params)}
-    ref = geo.bodies(np.zeros(8), params)
-
-    def poses(q):
-        row = np.array([0.0, 0.0, q[3], q[4], q[5], q[7], q[6], q[8]])
-        g = geo.bodies(row, params)
-        c_r = q[0:3] - np.array([0.0, 0.0, params.rR])
-        off = c_r - g["C_R"]  # the engine's C_R (its height is a coordinate), the rest rigidly with it
-        return {"R": (c_r, g["R_wR"]), "F": (g["C_F"] + off, g["R_wF"]),
-                "B": (c_r + g["R_B"] @ (np.array(tab["B"].centre) - ref["C_R"]), g["R_B"]),
-                "H": (g["S_ground"] + off + g["R_H"] @ (np.array(tab["H"].centre) - ref["S_ground"]), g["R_H"])}
-
-    P0 = poses(c)
-    J = {b: (np.zeros((3, 9)), np.zeros((3, 9))) for b in P0}
-    for i in range(9):
-        e = np.zeros(9)
-        e[i] = h
-        P = {k: poses(c + k * e) for k in (-2, -1, 1, 2)}
-        for b in P0:
-            dp = (P[-2][b][0] - 8 * P[-1][b][0] + 8 * P[1][b][0] - P[2][b][0]) / (12 * h)
-            dR = (P[-2][b][1] - 8 * P[-1][b][1] + 8 * P[1][b][1] - P[2][b][1]) / (12 * h)
-            W = dR @ P0[b][1].T
-            J[b][0][:, i] = dp
-            J[b][1][:, i] = (W[2, 1] - W[1, 2]) / 2, (W[0, 2] - W[2, 0]) / 2, (W[1, 0] - W[0, 1]) / 2
-    return J, P0
+    """Mass-centre velocity and angular velocity Jacobians (3 x 9 each) of the four bodies from the
+    model's geometry and body table alone (whipple_helpers.body_jacobians), in the joint coordinates (build.JOINTS order; the plant's translations are C_R's, its height among them)."""
+    return body_jacobians(params, c, lambda t: t - np.array([0.0, 0.0, params.rR]), h)
 
 
 @PARAMS
@@ -205,15 +162,11 @@ def test_mass_matrix_against_the_body_table_and_the_geometry(dk, params):
     """Drake's M(q) (CalcMassMatrix) at asymmetric states equals sum m Jv'Jv + Jw' I Jw built from
     the body table (masses, tensors in the reference axes turned with each body) and geometry.py's
     poses alone (fourth-order differences with h = 1e-3: 1e-9 of the largest entry)."""
-    tab = {b.name: b for b in body_table(params)}
     for row in _states(params, n=3):
         st, c, _ = _at(dk, params, row)
         M = st.plant.CalcMassMatrix(st.pctx)[np.ix_(st.perm_v, st.perm_v)]  # build.JOINTS order
         J, P0 = _jacobians(params, c)
-        want = np.zeros((9, 9))
-        for b, (Jv, Jw) in J.items():
-            R = P0[b][1]
-            want += tab[b].mass * Jv.T @ Jv + Jw.T @ (R @ np.array(tab[b].inertia) @ R.T) @ Jw
+        want = mass_matrix_from_bodies(params, J, P0)
         np.testing.assert_allclose(M, want, rtol=0, atol=1e-9 * np.abs(want).max())
 
 
@@ -444,54 +397,12 @@ def test_cli_compare(dk, tmp_path):
     assert "drake" in text and "kane" in text
 
 
-def _fit(t, y, t0=0.5):
-    """(sigma, omega): roll = A e^(sigma t) cos(omega t + phi) + B e^(lambda t) by least squares
-    after t0 (the weave and the capsize mode; the caster mode has died out): the MuJoCo bicycle's
-    fit (tests/test_engine_mujoco_whipple.py), the same for the engine and the reference."""
-    from scipy.optimize import least_squares
-
-    m = t >= t0
-    t, y = t[m] - t0, y[m]
-
-    def f(p):
-        A, s, w, ph, B, lam = p
-        return A * np.exp(s * t) * np.cos(w * t + ph) + B * np.exp(lam * t) - y
-
-    best = min((least_squares(f, [np.abs(y).max(), -0.5, 4.0, ph, 0.0, -0.3]) for ph in (0.0, 1.5, 3.0, 4.5)),
-               key=lambda r: r.cost)
-    return best.x[1], abs(best.x[2])
-
-
-def monodromy(v: float, settings: dict, T: float = 0.5, eps: float = 1e-3, engine: str = "drake"):
-    """The eigenvalues (1/s) of the engine's motion linearised about the upright straight run at
-    speed v: the 4x4 map of (roll, steer, roll rate, steer rate) over T seconds by central
-    differences of runs from the upright state perturbed by +-eps in each, then log(mu) / T (the
-    Exudyn bicycle's procedure, tests/test_engine_exudyn_whipple.py). The contact's own transient
-    (both rims settling into the ground from the knife-edge height) is the same in the + and - runs
-    and cancels in the differences."""
-    keys = ("roll", "steer", "roll_rate", "steer_rate")
-    Phi = np.zeros((4, 4))
-    for j, k in enumerate(keys):
-        ends = [engines.simulate(engine, _custom(T, v=v, **{k: s * eps}), settings, sample=T / 5) for s in (1.0, -1.0)]
-        Phi[:, j] = [(ends[0][c][-1] - ends[1][c][-1]) / (2 * eps) for c in keys]
-    return np.log(np.linalg.eigvals(Phi).astype(complex)) / T
-
-
-def weave_real_part(v, settings, **kw):
-    lam = monodromy(v, settings, **kw)
-    return float(np.max(lam[np.abs(lam.imag) > 1e-6].real))
-
-
-def capsize_root(v, settings, **kw):
-    lam = monodromy(v, settings, **kw)
-    real = lam[np.abs(lam.imag) <= 1e-6].real
-    return float(real[np.argmin(np.abs(real))])
-
-
 
 # the study's brentq on the engine's monodromy at the defaults (study_linear): weave 4.30382 m/s
 # (+0.0114 against the reference's 4.29238), capsize 6.02705 m/s (+0.0028 against 6.02426); the
 # issue's goal is 0.05 m/s
+_LIN = Linearised("drake", T=0.5, eps=1e-3)
+monodromy, weave_real_part, capsize_root = _LIN.monodromy, _LIN.weave_real_part, _LIN.capsize_root
 SPEEDS = {"weave": 0.0114, "capsize": 0.0028}
 
 
@@ -520,9 +431,6 @@ def test_weave_and_capsize_speeds(dk):
 
 
 # --- the study behind the numbers (docs/engines/drake.md#the-bicycle) --------------------------------
-def _line(*cells):
-    print("| " + " | ".join(str(c) for c in cells) + " |", flush=True)
-
 
 def _errors(tr, ref):
     """Max errors against the reference on the same samples: roll, steer, yaw (deg), the rear

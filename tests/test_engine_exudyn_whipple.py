@@ -21,6 +21,9 @@ import numpy as np
 import pytest
 
 from conftest import require_engine
+from whipple_helpers import Linearised
+from whipple_helpers import custom as _custom
+from whipple_helpers import line as _line
 
 from gyrowheel import engines, runloop, scenarios
 from gyrowheel.contract import EngineError
@@ -37,6 +40,11 @@ UNEVEN = dict(w=1.1, c=0.1, lam=0.4, rR=0.32, rF=0.33, mR=2.5, IRxx=0.08, IRyy=0
               IHzz=0.01, IHxz=-0.005, mF=3.5, IFxx=0.09, IFyy=0.17)
 ROOTS = ("contact", "centre")
 
+# the engine's monodromy over T = 0.5 s from +-1e-4 perturbations (whipple_helpers.monodromy; for a
+# fixed-step engine its discrete dynamics' eigenvalues, the trapezoidal rule included)
+_LIN = Linearised("exudyn", T=0.5, eps=1e-4)
+monodromy, weave_real_part, capsize_root = _LIN.monodromy, _LIN.weave_real_part, _LIN.capsize_root
+
 
 @pytest.fixture(scope="module")
 def ex():
@@ -47,11 +55,6 @@ def _scenario(name="whipple_benchmark", uneven=False):
     sc = scenarios.load(name)
     return dataclasses.replace(sc, params=sc.params.replace(**UNEVEN)) if uneven else sc
 
-
-def _custom(duration, **initial_and_inputs):
-    inputs = {k: initial_and_inputs.pop(k) for k in ("T_phi", "T_delta", "T_theta") if k in initial_and_inputs}
-    return scenarios.from_dict({"model": "whipple", "name": "custom", "duration": duration,
-                                "initial": initial_and_inputs, "inputs": inputs})
 
 
 def _errors(tr, ref):
@@ -246,30 +249,6 @@ def test_weave_grows(ex, reference):
     assert e["roll"] < 1.5 * 3.9e-4 and e["steer"] < 1.5 * 4.6e-4, e
 
 
-def monodromy(v: float, settings: dict, T: float = 0.5, eps: float = 1e-4, engine: str = "exudyn"):
-    """The eigenvalues (1/s) of the engine's motion linearised about the upright straight run at
-    speed v: the 4x4 map of (roll, steer, roll rate, steer rate) over T seconds by central
-    differences of runs from the upright state perturbed by +-eps in each, then log(mu) / T. For a
-    fixed-step engine they are its discrete dynamics' eigenvalues, the trapezoidal rule included."""
-    keys = ("roll", "steer", "roll_rate", "steer_rate")
-    Phi = np.zeros((4, 4))
-    for j, k in enumerate(keys):
-        ends = [engines.simulate(engine, _custom(T, v=v, **{k: s * eps}), settings, sample=T / 5)
-                for s in (1.0, -1.0)]
-        Phi[:, j] = [(ends[0][c][-1] - ends[1][c][-1]) / (2 * eps) for c in keys]
-    return np.log(np.linalg.eigvals(Phi).astype(complex)) / T
-
-
-def weave_real_part(v, settings, **kw):
-    lam = monodromy(v, settings, **kw)
-    return float(np.max(lam[np.abs(lam.imag) > 1e-6].real))
-
-
-def capsize_root(v, settings, **kw):
-    lam = monodromy(v, settings, **kw)
-    real = lam[np.abs(lam.imag) <= 1e-6].real
-    return float(real[np.argmin(np.abs(real))])
-
 
 def test_weave_and_capsize_speeds(ex):
     """The engine's own linearisation (monodromy at dt = 1e-2): the weave changes stability and the
@@ -445,9 +424,6 @@ def _fit_weave(t, roll, v, t0=1.0):
             best = (p[1], p[2], p[5], r)
     return best
 
-
-def _line(*cells):
-    print("| " + " | ".join(str(c) for c in cells) + " |")
 
 
 def _run(sc, settings, repeats=1):

@@ -17,13 +17,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import require_engine
+from whipple_helpers import body_jacobians, mass_matrix_from_bodies
+from whipple_helpers import fit_weave as _fit
+from whipple_helpers import states as _states
 
 from gyrowheel import engines, scenarios
 from gyrowheel.contract import EngineError, SettingsError
-from gyrowheel.models.whipple import geometry as geo
 from gyrowheel.models.whipple import kinematics as kin
 from gyrowheel.models.whipple.bodies import bodies as body_table
-from gyrowheel.models.whipple.dynamics import energy, pitch
+from gyrowheel.models.whipple.dynamics import energy
 from gyrowheel.models.whipple.packed import pack
 from gyrowheel.models.whipple.params import BENCHMARK
 
@@ -50,21 +52,6 @@ def mujoco_mod(mj):
 def _bench():
     return scenarios.load("whipple_benchmark")
 
-
-def _states(params, n=4, seed=3):
-    """Asymmetric state rows (every coordinate and speed nonzero, roll of both signs), the pitch
-    solved from the contact constraint."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for i in range(n):
-        roll = (-1) ** i * rng.uniform(0.05, 0.4)
-        steer = rng.uniform(-0.4, 0.4)
-        row = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-3, 3), roll, 0.0, steer,
-                        rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-1, 1), rng.uniform(-30, -5),
-                        rng.uniform(-2, 2)])
-        row[4] = pitch(roll, steer, 0.0, pack(params))
-        out.append(row)
-    return out
 
 
 def _compiled(mujoco_mod, params, row):
@@ -168,36 +155,10 @@ def test_mass_centres_are_the_body_tables(mj, mujoco_mod, params):
 
 def _jacobians(params, qpos, h=1e-3):
     """Mass-centre velocity and angular velocity Jacobians (3 x 9 each) of the four bodies from the
-    model's geometry (geometry.bodies) and body table alone, by fourth-order central differences
-    in MuJoCo's qpos (Meijaard's axes)."""
+    model's geometry and body table alone (whipple_helpers.body_jacobians), in MuJoCo's qpos (Meijaard's axes)."""
     from gyrowheel.engines.mujoco.whipple import mapping
 
-    tab = {b.name: b for b in body_table(params)}
-    ref = geo.bodies(np.zeros(8), params)
-
-    def poses(q):
-        row = np.array([0.0, 0.0, q[3], q[4], q[5], q[7], q[6], q[8]])
-        g = geo.bodies(row, params)
-        c_r = mapping.C @ (q[0:3] + np.array([0.0, 0.0, params.rR]))
-        off = c_r - g["C_R"]  # the engine's C_R (its height is a coordinate), the rest rigidly with it
-        out = {"R": (c_r, g["R_wR"]), "F": (g["C_F"] + off, g["R_wF"]),
-               "B": (c_r + g["R_B"] @ (np.array(tab["B"].centre) - ref["C_R"]), g["R_B"]),
-               "H": (g["S_ground"] + off + g["R_H"] @ (np.array(tab["H"].centre) - ref["S_ground"]), g["R_H"])}
-        return out
-
-    P0 = poses(qpos)
-    J = {b: (np.zeros((3, 9)), np.zeros((3, 9))) for b in P0}
-    for i in range(9):
-        e = np.zeros(9)
-        e[i] = h
-        P = {k: poses(qpos + k * e) for k in (-2, -1, 1, 2)}
-        for b in P0:
-            dp = (P[-2][b][0] - 8 * P[-1][b][0] + 8 * P[1][b][0] - P[2][b][0]) / (12 * h)
-            dR = (P[-2][b][1] - 8 * P[-1][b][1] + 8 * P[1][b][1] - P[2][b][1]) / (12 * h)
-            W = dR @ P0[b][1].T
-            J[b][0][:, i] = dp
-            J[b][1][:, i] = (W[2, 1] - W[1, 2]) / 2, (W[0, 2] - W[2, 0]) / 2, (W[1, 0] - W[0, 1]) / 2
-    return J, P0
+    return body_jacobians(params, qpos, lambda t: mapping.C @ (t + np.array([0.0, 0.0, params.rR])), h)
 
 
 @pytest.mark.parametrize("params", [BENCHMARK, UNEVEN], ids=["benchmark", "uneven"])
@@ -207,17 +168,12 @@ def test_mass_matrix_against_the_body_table_and_the_geometry(mj, mujoco_mod, par
     (fourth-order differences with h = 1e-3: 1e-9 of the largest entry)."""
     from gyrowheel.engines.mujoco.whipple import mapping
 
-    tab = {b.name: b for b in body_table(params)}
     for row in _states(params, n=3):
         m, d = _compiled(mujoco_mod, params, row)
         M = np.zeros((m.nv, m.nv))
         mujoco_mod.mj_fullM(m, d, M)
         J, P0 = _jacobians(params, np.array(d.qpos))
-        want = np.zeros((9, 9))
-        for b, (Jv, Jw) in J.items():
-            R = P0[b][1]
-            I = R @ np.array(tab[b].inertia) @ R.T
-            want += tab[b].mass * Jv.T @ Jv + Jw.T @ I @ Jw
+        want = mass_matrix_from_bodies(params, J, P0)
         np.testing.assert_allclose(M, want, rtol=0, atol=1e-9 * np.abs(want).max())
         assert mapping.QPOS["roll"] == 4  # the dof order the Jacobians assumed
 
@@ -325,22 +281,6 @@ def test_constant_torques_agree_with_the_reference(mj, reference):
     assert m["err_roll_max"] < 0.015 * DEG and m["err_steer_max"] < 0.024 * DEG and m["err_path_max"] < 4.5e-4, m
     assert abs(ref["steer"]).max() > 2 * DEG and ref["v"][-1] > 5.2 and abs(tr["v"][-1] - ref["v"][-1]) < 1e-3
 
-
-def _fit(t, y, t0=0.5):
-    """(sigma, omega): roll = A e^(sigma t) cos(omega t + phi) + B e^(lambda t) by least squares
-    after t0 (the weave and the capsize mode; the caster mode has died out)."""
-    from scipy.optimize import least_squares
-
-    m = t >= t0
-    t, y = t[m] - t0, y[m]
-
-    def f(p):
-        A, s, w, ph, B, lam = p
-        return A * np.exp(s * t) * np.cos(w * t + ph) + B * np.exp(lam * t) - y
-
-    best = min((least_squares(f, [np.abs(y).max(), -0.5, 4.0, ph, 0.0, -0.3]) for ph in (0.0, 1.5, 3.0, 4.5)),
-               key=lambda r: r.cost)
-    return best.x[1], abs(best.x[2])
 
 
 def test_benchmark_run_agrees_and_its_weave_decays_at_the_references_rate(mj, reference):

@@ -24,8 +24,10 @@ import numpy as np
 import pytest
 
 from conftest import require_engine
-from test_engine_exudyn_whipple import UNEVEN, _custom, _errors, _fit_weave, _states, capsize_root, monodromy
-from test_engine_exudyn_whipple import weave_real_part
+from test_engine_exudyn_whipple import UNEVEN, _errors, _fit_weave, _states
+from whipple_helpers import Linearised
+from whipple_helpers import custom as _custom
+from whipple_helpers import line as _line
 
 from gyrowheel import engines, scenarios
 from gyrowheel.contract import EngineError, SettingsError
@@ -36,6 +38,9 @@ from gyrowheel.models.whipple.dynamics import energy, pitch, rhs_py, state_speed
 from gyrowheel.models.whipple.packed import pack
 
 ENGINE = "pinocchio"
+# the monodromy as the Exudyn bicycle's (T = 0.5 s, eps = 1e-4)
+_LIN = Linearised(ENGINE, T=0.5, eps=1e-4)
+monodromy, weave_real_part, capsize_root = _LIN.monodromy, _LIN.weave_real_part, _LIN.capsize_root
 
 
 @pytest.fixture(scope="module")
@@ -507,9 +512,6 @@ def test_cli_compare(pe, tmp_path):
 
 
 # --- the study behind the numbers (docs/engines/pinocchio.md#the-bicycle) ----------------------------
-def _line(*cells):
-    print("| " + " | ".join(str(c) for c in cells) + " |")
-
 
 def _run(sc, settings, repeats=1, **kw):
     """(trajectory, the least wall time per simulated second over the repeats)."""

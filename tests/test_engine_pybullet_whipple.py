@@ -26,6 +26,10 @@ import numpy as np
 import pytest
 
 from conftest import require_engine
+from whipple_helpers import Linearised, body_jacobians, fit_weave, mass_matrix_from_bodies
+from whipple_helpers import custom as _custom
+from whipple_helpers import line as _line
+from whipple_helpers import states as _states
 
 from gyrowheel import engines, metrics, scenarios
 from gyrowheel.contract import EngineError, SettingsError
@@ -34,7 +38,7 @@ from gyrowheel.models.whipple import geometry as geo
 from gyrowheel.models.whipple import kinematics as kin
 from gyrowheel.models.whipple import linear
 from gyrowheel.models.whipple.bodies import bodies as body_table
-from gyrowheel.models.whipple.dynamics import energy, pitch
+from gyrowheel.models.whipple.dynamics import energy
 from gyrowheel.models.whipple.packed import pack
 from gyrowheel.models.whipple.params import BENCHMARK
 
@@ -44,6 +48,17 @@ DEG = math.pi / 180
 UNEVEN = BENCHMARK.replace(mR=2.5, IRxx=0.08, IRyy=0.15, mB=70.0, IBxx=8.0, IByy=10.0, IBzz=2.5, IBxz=-2.0, mH=5.0,
                            IHxx=0.06, IHyy=0.07, IHzz=0.01, IHxz=-0.005, mF=3.5, IFxx=0.09, IFyy=0.17, w=1.1,
                            c=0.1, lam=0.4, rR=0.32, rF=0.34, xB=0.35, zB=-0.95, xH=0.95, zH=-0.75)
+
+# the engine's monodromy (whipple_helpers.monodromy) with a larger eps than Exudyn's (the contact
+# solver's residual is noise in the differences); T = 0.6 s keeps the weave's phase below pi at
+# 4.5 rad/s and the caster mode, e^(-14 T), above the noise
+_LIN = Linearised("pybullet", T=0.6, eps=1e-3)
+monodromy, weave_real_part, capsize_root = _LIN.monodromy, _LIN.weave_real_part, _LIN.capsize_root
+
+
+def _fit(t, y, t0=0.5):
+    """The weave fit on every 10th sample (10 ms: the same rates to 1e-4 relative, 20x faster)."""
+    return fit_weave(t, y, t0, every=10)
 
 
 @pytest.fixture(scope="module")
@@ -55,27 +70,6 @@ def _bench(params=None):
     sc = scenarios.load("whipple_benchmark")
     return sc if params is None else dataclasses.replace(sc, params=params)
 
-
-def _custom(duration, **initial_and_inputs):
-    inputs = {k: initial_and_inputs.pop(k) for k in ("T_phi", "T_delta", "T_theta") if k in initial_and_inputs}
-    return scenarios.from_dict({"model": "whipple", "name": "custom", "duration": duration,
-                                "initial": initial_and_inputs, "inputs": inputs})
-
-
-def _states(params, n=4, seed=3):
-    """Asymmetric state rows (every coordinate and speed nonzero, roll of both signs), the pitch
-    solved from the contact constraint."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for i in range(n):
-        roll = (-1) ** i * rng.uniform(0.05, 0.4)
-        steer = rng.uniform(-0.4, 0.4)
-        row = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-3, 3), roll, 0.0, steer,
-                        rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-1, 1), rng.uniform(-30, -5),
-                        rng.uniform(-2, 2)])
-        row[4] = pitch(roll, steer, 0.0, pack(params))
-        out.append(row)
-    return out
 
 
 def _placed(pyb, params, row, rim=None):
@@ -183,35 +177,10 @@ def test_masses_and_mass_centres_read_back(pyb, params):
 
 def _jacobians(params, jpos, h=1e-3):
     """Mass-centre velocity and angular velocity Jacobians (3 x 9 each) of the four bodies from the
-    model's geometry (geometry.bodies) and body table alone, by fourth-order central differences
-    in the joint coordinates (Meijaard's axes)."""
+    model's geometry and body table alone (whipple_helpers.body_jacobians), in the joint coordinates (Meijaard's axes)."""
     from gyrowheel.engines.pybullet.whipple import mapping
 
-    tab = {b.name: b for b in body_table(params)}
-    ref = geo.bodies(np.zeros(8), params)
-
-    def poses(q):
-        row = np.array([0.0, 0.0, q[3], q[4], q[5], q[7], q[6], q[8]])
-        g = geo.bodies(row, params)
-        c_r = mapping.C @ (q[0:3] + np.array([0.0, 0.0, params.rR]))
-        off = c_r - g["C_R"]  # the engine's C_R (its height is a coordinate), the rest rigidly with it
-        return {"R": (c_r, g["R_wR"]), "F": (g["C_F"] + off, g["R_wF"]),
-                "B": (c_r + g["R_B"] @ (np.array(tab["B"].centre) - ref["C_R"]), g["R_B"]),
-                "H": (g["S_ground"] + off + g["R_H"] @ (np.array(tab["H"].centre) - ref["S_ground"]), g["R_H"])}
-
-    P0 = poses(jpos)
-    J = {b: (np.zeros((3, 9)), np.zeros((3, 9))) for b in P0}
-    for i in range(9):
-        e = np.zeros(9)
-        e[i] = h
-        P = {k: poses(jpos + k * e) for k in (-2, -1, 1, 2)}
-        for b in P0:
-            dp = (P[-2][b][0] - 8 * P[-1][b][0] + 8 * P[1][b][0] - P[2][b][0]) / (12 * h)
-            dR = (P[-2][b][1] - 8 * P[-1][b][1] + 8 * P[1][b][1] - P[2][b][1]) / (12 * h)
-            W = dR @ P0[b][1].T
-            J[b][0][:, i] = dp
-            J[b][1][:, i] = (W[2, 1] - W[1, 2]) / 2, (W[0, 2] - W[2, 0]) / 2, (W[1, 0] - W[0, 1]) / 2
-    return J, P0
+    return body_jacobians(params, jpos, lambda t: mapping.C @ (t + np.array([0.0, 0.0, params.rR])), h)
 
 
 @pytest.mark.parametrize("params", [BENCHMARK, UNEVEN], ids=["benchmark", "uneven"])
@@ -223,16 +192,12 @@ def test_mass_matrix_against_the_body_table_and_the_geometry(pyb, params):
     (dynamics.energy: 1e-13 relative)."""
     from gyrowheel.engines.pybullet.whipple import mapping
 
-    tab = {b.name: b for b in body_table(params)}
     st = pyb.make(_bench(params))
     for row in _states(params, n=3):
         jp, jv = mapping.to_engine(row, params)
         M = st.mass_matrix(jp)
         J, P0 = _jacobians(params, jp)
-        want = np.zeros((9, 9))
-        for b, (Jv, Jw) in J.items():
-            R = P0[b][1]
-            want += tab[b].mass * Jv.T @ Jv + Jw.T @ (R @ np.array(tab[b].inertia) @ R.T) @ Jw
+        want = mass_matrix_from_bodies(params, J, P0)
         np.testing.assert_allclose(M, want, rtol=0, atol=1e-9 * np.abs(want).max())
         T, V, _ = energy(row, pack(params))
         assert abs(0.5 * jv @ M @ jv - T) <= 1e-13 * T
@@ -352,23 +317,6 @@ def test_inputs_act_as_the_references_torques(pyb):
 # defaults (dt 1e-4): measured roll, steer, yaw (rad), rear contact path (m)
 BENCHMARK_5S = {"roll": 2.007e-3, "steer": 1.489e-3, "yaw": 1.049e-2, "path": 0.1187}
 
-
-def _fit(t, y, t0=0.5, every=10):
-    """(sigma, omega): roll = A e^(sigma t) cos(omega t + phi) + B e^(lambda t) by least squares
-    after t0 (the weave and the capsize mode; the caster mode has died out): the MuJoCo bicycle's fit,
-    on every 10th sample (10 ms: the same rates to 1e-4 relative, 20x faster)."""
-    from scipy.optimize import least_squares
-
-    m = t >= t0
-    t, y = t[m][::every] - t0, y[m][::every]
-
-    def f(p):
-        A, s, w, ph, B, lam = p
-        return A * np.exp(s * t) * np.cos(w * t + ph) + B * np.exp(lam * t) - y
-
-    best = min((least_squares(f, [np.abs(y).max(), -0.5, 4.0, ph, 0.0, -0.3]) for ph in (0.0, 1.5, 3.0, 4.5)),
-               key=lambda r: r.cost)
-    return best.x[1], abs(best.x[2])
 
 
 def test_benchmark_run_against_the_reference(pyb, reference):
@@ -529,9 +477,6 @@ def test_cli_compare(pyb, tmp_path):
 
 
 # ------------------------------------------------------------------ the study (run by hand; not collected)
-def _line(*cells):
-    print("| " + " | ".join(str(c) for c in cells) + " |", flush=True)
-
 
 def _run(sc, settings, duration=None):
     t0 = time.perf_counter()
@@ -641,32 +586,6 @@ def study_weave():
             _line(label, s, f"{s_pb:.5f}", f"{w_pb:.5f}", f"{100 * (s_pb / s_ref - 1):+.2f} %",
                   f"{100 * (w_pb / w_ref - 1):+.2f} %")
 
-
-def monodromy(v: float, settings: dict, T: float = 0.6, eps: float = 1e-3, engine: str = "pybullet"):
-    """The eigenvalues (1/s) of the engine's motion linearised about the upright straight run at
-    speed v: the 4x4 map of (roll, steer, roll rate, steer rate) over T seconds by central
-    differences of runs from the upright state perturbed by +-eps in each, then log(mu) / T
-    (tests/test_engine_exudyn_whipple.py's, with a larger eps: the contact solver's residual is
-    noise in the differences; T = 0.6 s keeps the weave's phase below pi at 4.5 rad/s and the
-    caster mode, e^(-14 T), above the noise)."""
-    keys = ("roll", "steer", "roll_rate", "steer_rate")
-    Phi = np.zeros((4, 4))
-    for j, k in enumerate(keys):
-        ends = [engines.simulate(engine, _custom(T, v=v, **{k: s * eps}), settings, sample=T / 5)
-                for s in (1.0, -1.0)]
-        Phi[:, j] = [(ends[0][c][-1] - ends[1][c][-1]) / (2 * eps) for c in keys]
-    return np.log(np.linalg.eigvals(Phi).astype(complex)) / T
-
-
-def weave_real_part(v, settings, **kw):
-    lam = monodromy(v, settings, **kw)
-    return float(np.max(lam[np.abs(lam.imag) > 1e-6].real))
-
-
-def capsize_root(v, settings, **kw):
-    lam = monodromy(v, settings, **kw)
-    real = lam[np.abs(lam.imag) <= 1e-6].real
-    return float(real[np.argmin(np.abs(real))])
 
 
 def study_linear():

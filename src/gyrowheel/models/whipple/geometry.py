@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-__all__ = ["rot_x", "rot_y", "rot_z", "about", "rots", "abouts", "bodies", "N_RIM"]
+__all__ = ["rot_x", "rot_y", "rot_z", "about", "rots", "abouts", "bodies", "N_RIM", "chain_poses", "knife_edge_contacts"]
 
 N_RIM = 48
 
@@ -102,3 +102,59 @@ def rim(centre, R_wheel, r: float) -> np.ndarray:
     """(N_RIM, 3): the wheel's rim, the circle of radius r about its centre in its x-z plane."""
     s = np.linspace(0.0, 2.0 * math.pi, N_RIM)
     return centre + r * (np.cos(s)[:, None] * R_wheel[:, 0] + np.sin(s)[:, None] * R_wheel[:, 2])
+
+
+# ------------------------------------------------------------------ a chain's poses, many states at once
+
+
+def chain_poses(c_r, v_cr, q, u, ix, params) -> dict:
+    """Meijaard-frame poses and velocities of N states of an engine's hinge chain (the rear frame on
+    yaw, roll and pitch hinges about z, the turned x and the turned y; the steer about the head
+    axis; the wheels about their y axes), whatever the contacts do: ``c_r``, ``v_cr`` (N, 3) the
+    rear wheel's centre and its velocity as the engine has them (m, m/s; its height is the
+    engine's own), ``q``, ``u`` (N, n) the engine's joint coordinates and rates, ``ix`` the column
+    of each of yaw, roll, pitch, steer, rear_wheel, front_wheel. Returns ``C_R``, ``C_F`` (N, 3),
+    ``R_B``, ``R_H`` (N, 3, 3), ``v_CR``, ``v_CF``, ``w_B``, ``w_H``, ``w_R``, ``w_F`` (N, 3): the
+    formulas of :func:`bodies` and kinematics.py for every row at once, without the rolling
+    constraints (the engines' diagnostics measure how far they are from them)."""
+    ref = bodies(np.zeros(8), params)  # the reference configuration: the chain's fixed offsets
+    S0 = ref["S_ground"] - ref["C_R"]
+    F0 = ref["C_F"] - ref["C_R"]
+    d = ref["S_ground"] - ref["S_top"]
+    d = d / np.linalg.norm(d)
+    Rz, Rx, Ry = rots(2, q[:, ix["yaw"]]), rots(0, q[:, ix["roll"]]), rots(1, q[:, ix["pitch"]])
+    R_B = Rz @ Rx @ Ry
+    R_H = R_B @ abouts(d, q[:, ix["steer"]])
+    ez = np.array([0.0, 0.0, 1.0])
+    w_B = (u[:, ix["yaw"], None] * ez + u[:, ix["roll"], None] * Rz[:, :, 0]
+           + u[:, ix["pitch"], None] * (Rz @ Rx)[:, :, 1])
+    w_H = w_B + u[:, ix["steer"], None] * np.einsum("nij,j->ni", R_B, d)
+    w_R = w_B + u[:, ix["rear_wheel"], None] * R_B[:, :, 1]
+    w_F = w_H + u[:, ix["front_wheel"], None] * R_H[:, :, 1]
+    S = c_r + np.einsum("nij,j->ni", R_B, S0)
+    C_F = S + np.einsum("nij,j->ni", R_H, F0 - S0)
+    v_s = v_cr + np.cross(w_B, S - c_r)
+    v_cf = v_s + np.cross(w_H, C_F - S)
+    return {"C_R": c_r, "C_F": C_F, "R_B": R_B, "R_H": R_H, "v_CR": v_cr, "v_CF": v_cf, "w_B": w_B, "w_H": w_H,
+            "w_R": w_R, "w_F": w_F}
+
+
+def knife_edge_contacts(P, params) -> dict:
+    """Per wheel (``rear_``, ``front_``) of the poses ``P`` (:func:`chain_poses`): ``slip`` (m/s, the
+    horizontal speed of the wheel's material point at its knife edge's lowest point) and
+    ``penetration`` (m, how far that point is below the ground, z down); ``slip`` and
+    ``penetration``: the larger of the two wheels' (the harness's columns)."""
+    out = {}
+    down = np.array([0.0, 0.0, 1.0])
+    for w, centre, vc, om, R, r in (("rear", P["C_R"], P["v_CR"], P["w_R"], P["R_B"], params.rR),
+                                    ("front", P["C_F"], P["v_CF"], P["w_F"], P["R_H"], params.rF)):
+        axle = R[:, :, 1]
+        g = down - axle[:, 2:3] * axle
+        n = np.linalg.norm(g, axis=1, keepdims=True)
+        low = centre + r * g / np.where(n > 1e-12, n, 1.0)
+        v = vc + np.cross(om, low - centre)
+        out[f"{w}_slip"] = np.hypot(v[:, 0], v[:, 1])
+        out[f"{w}_penetration"] = low[:, 2]
+    out["slip"] = np.maximum(out["rear_slip"], out["front_slip"])
+    out["penetration"] = np.maximum(out["rear_penetration"], out["front_penetration"])
+    return out

@@ -85,50 +85,14 @@ def poses(coords, rates, params) -> dict:
     for every row at once, without the rolling constraints (the diagnostics measure them)."""
     c = np.atleast_2d(coords)
     u = np.atleast_2d(rates)
-    ix = INDEX
-    ref = geo.bodies(np.zeros(8), params)
-    S0 = ref["S_ground"] - ref["C_R"]
-    F0 = ref["C_F"] - ref["C_R"]
-    d = ref["S_ground"] - ref["S_top"]
-    d = d / np.linalg.norm(d)
-    c_r = c[:, 0:3] - np.array([0.0, 0.0, params.rR])
-    v_cr = u[:, 0:3]
-    Rz, Rx, Ry = geo.rots(2, c[:, ix["yaw"]]), geo.rots(0, c[:, ix["roll"]]), geo.rots(1, c[:, ix["pitch"]])
-    R_B = Rz @ Rx @ Ry
-    R_H = R_B @ geo.abouts(d, c[:, ix["steer"]])
-    ez = np.array([0.0, 0.0, 1.0])
-    w_B = (u[:, ix["yaw"], None] * ez + u[:, ix["roll"], None] * Rz[:, :, 0]
-           + u[:, ix["pitch"], None] * (Rz @ Rx)[:, :, 1])
-    w_H = w_B + u[:, ix["steer"], None] * np.einsum("nij,j->ni", R_B, d)
-    w_R = w_B + u[:, ix["rear_wheel"], None] * R_B[:, :, 1]
-    w_F = w_H + u[:, ix["front_wheel"], None] * R_H[:, :, 1]
-    S = c_r + np.einsum("nij,j->ni", R_B, S0)
-    C_F = S + np.einsum("nij,j->ni", R_H, F0 - S0)
-    v_s = v_cr + np.cross(w_B, S - c_r)
-    v_cf = v_s + np.cross(w_H, C_F - S)
-    return {"C_R": c_r, "C_F": C_F, "R_B": R_B, "R_H": R_H, "v_CR": v_cr, "v_CF": v_cf, "w_B": w_B, "w_H": w_H,
-            "w_R": w_R, "w_F": w_F}
+    return geo.chain_poses(c[:, 0:3] - np.array([0.0, 0.0, params.rR]), u[:, 0:3], c, u, INDEX, params)
 
 
 def contact_diagnostics(coords, rates, params) -> dict:
     """Per wheel (``rear_``, ``front_``): ``slip`` (m/s, the horizontal speed of the wheel's material
     point at its knife edge's lowest point) and ``penetration`` (m, how far that point is below the
     ground); ``slip`` and ``penetration``: the larger of the two wheels'."""
-    P = poses(coords, rates, params)
-    out = {}
-    down = np.array([0.0, 0.0, 1.0])
-    for w, centre, vc, om, R, r in (("rear", P["C_R"], P["v_CR"], P["w_R"], P["R_B"], params.rR),
-                                    ("front", P["C_F"], P["v_CF"], P["w_F"], P["R_H"], params.rF)):
-        axle = R[:, :, 1]
-        g = down - axle[:, 2:3] * axle
-        n = np.linalg.norm(g, axis=1, keepdims=True)
-        low = centre + r * g / np.where(n > 1e-12, n, 1.0)
-        v = vc + np.cross(om, low - centre)
-        out[f"{w}_slip"] = np.hypot(v[:, 0], v[:, 1])
-        out[f"{w}_penetration"] = low[:, 2]
-    out["slip"] = np.maximum(out["rear_slip"], out["front_slip"])
-    out["penetration"] = np.maximum(out["rear_penetration"], out["front_penetration"])
-    return out
+    return geo.knife_edge_contacts(poses(coords, rates, params), params)
 
 
 def permutation(plant, joints: dict):

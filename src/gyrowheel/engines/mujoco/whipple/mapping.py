@@ -114,40 +114,7 @@ def poses(qpos, qvel, params) -> dict:
     the rolling constraints (the diagnostics measure how far the engine is from them)."""
     q = np.atleast_2d(qpos)
     u = np.atleast_2d(qvel)
-    ix = QPOS
-    ref = geo.bodies(np.zeros(8), params)  # the reference configuration: the chain's fixed offsets
-    S0 = ref["S_ground"] - ref["C_R"]
-    F0 = ref["C_F"] - ref["C_R"]
-    d = ref["S_ground"] - ref["S_top"]
-    d = d / np.linalg.norm(d)
-    c_r = (q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C
-    v_cr = u[:, 0:3] @ C
-    Rz, Rx, Ry = geo.rots(2, q[:, ix["yaw"]]), geo.rots(0, q[:, ix["roll"]]), geo.rots(1, q[:, ix["pitch"]])
-    R_B = Rz @ Rx @ Ry
-    R_H = R_B @ geo.abouts(d, q[:, ix["steer"]])
-    ez = np.array([0.0, 0.0, 1.0])
-    x_yaw = Rz[:, :, 0]
-    y_roll = (Rz @ Rx)[:, :, 1]
-    w_B = (u[:, ix["yaw"], None] * ez + u[:, ix["roll"], None] * x_yaw + u[:, ix["pitch"], None] * y_roll)
-    d_w = np.einsum("nij,j->ni", R_B, d)
-    w_H = w_B + u[:, ix["steer"], None] * d_w
-    w_R = w_B + u[:, ix["rear_wheel"], None] * R_B[:, :, 1]
-    w_F = w_H + u[:, ix["front_wheel"], None] * R_H[:, :, 1]
-    S = c_r + np.einsum("nij,j->ni", R_B, S0)
-    C_F = S + np.einsum("nij,j->ni", R_H, F0 - S0)
-    v_s = v_cr + np.cross(w_B, S - c_r)
-    v_cf = v_s + np.cross(w_H, C_F - S)
-    return {"C_R": c_r, "C_F": C_F, "R_B": R_B, "R_H": R_H, "v_CR": v_cr, "v_CF": v_cf, "w_B": w_B, "w_H": w_H,
-            "w_R": w_R, "w_F": w_F}
-
-
-def _lowest(centre, axle, r):
-    """The knife edge's lowest point (N, 3) of a wheel of radius r: its plane's steepest descent
-    from the centre (Meijaard's z is down)."""
-    down = np.array([0.0, 0.0, 1.0])
-    g = down - axle[:, 2:3] * axle
-    n = np.linalg.norm(g, axis=1, keepdims=True)
-    return centre + r * g / np.where(n > 1e-12, n, 1.0)
+    return geo.chain_poses((q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C, u[:, 0:3] @ C, q, u, QPOS, params)
 
 
 def contact_diagnostics(qpos, qvel, params) -> dict:
@@ -155,17 +122,7 @@ def contact_diagnostics(qpos, qvel, params) -> dict:
     material point at its knife edge's lowest point) and ``penetration`` (m, how far that point
     is below the ground); ``slip`` and ``penetration``: the larger of the two wheels' (the
     harness's columns)."""
-    P = poses(qpos, qvel, params)
-    out = {}
-    for w, centre, vc, om, R, r in (("rear", P["C_R"], P["v_CR"], P["w_R"], P["R_B"], params.rR),
-                                    ("front", P["C_F"], P["v_CF"], P["w_F"], P["R_H"], params.rF)):
-        low = _lowest(centre, R[:, :, 1], r)
-        v = vc + np.cross(om, low - centre)
-        out[f"{w}_slip"] = np.hypot(v[:, 0], v[:, 1])
-        out[f"{w}_penetration"] = low[:, 2]
-    out["slip"] = np.maximum(out["rear_slip"], out["front_slip"])
-    out["penetration"] = np.maximum(out["rear_penetration"], out["front_penetration"])
-    return out
+    return geo.knife_edge_contacts(poses(qpos, qvel, params), params)
 
 
 def roundtrip_error(scenario) -> float:

@@ -147,28 +147,7 @@ def poses(jpos, jvel, params) -> dict:
     constraints (the diagnostics measure how far the engine is from them)."""
     q = np.atleast_2d(jpos)
     u = np.atleast_2d(jvel)
-    ref = geo.bodies(np.zeros(8), params)
-    S0 = ref["S_ground"] - ref["C_R"]
-    F0 = ref["C_F"] - ref["C_R"]
-    d = ref["S_ground"] - ref["S_top"]
-    d = d / np.linalg.norm(d)
-    c_r = (q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C
-    v_cr = u[:, 0:3] @ C
-    Rz, Rx, Ry = geo.rots(2, q[:, J["yaw"]]), geo.rots(0, q[:, J["roll"]]), geo.rots(1, q[:, J["pitch"]])
-    R_B = Rz @ Rx @ Ry
-    R_H = R_B @ geo.abouts(d, q[:, J["steer"]])
-    ez = np.array([0.0, 0.0, 1.0])
-    w_B = (u[:, J["yaw"], None] * ez + u[:, J["roll"], None] * Rz[:, :, 0]
-           + u[:, J["pitch"], None] * (Rz @ Rx)[:, :, 1])
-    w_H = w_B + u[:, J["steer"], None] * np.einsum("nij,j->ni", R_B, d)
-    w_R = w_B + u[:, J["rear_wheel"], None] * R_B[:, :, 1]
-    w_F = w_H + u[:, J["front_wheel"], None] * R_H[:, :, 1]
-    S = c_r + np.einsum("nij,j->ni", R_B, S0)
-    C_F = S + np.einsum("nij,j->ni", R_H, F0 - S0)
-    v_s = v_cr + np.cross(w_B, S - c_r)
-    v_cf = v_s + np.cross(w_H, C_F - S)
-    return {"C_R": c_r, "C_F": C_F, "R_B": R_B, "R_H": R_H, "v_CR": v_cr, "v_CF": v_cf, "w_B": w_B, "w_H": w_H,
-            "w_R": w_R, "w_F": w_F}
+    return geo.chain_poses((q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C, u[:, 0:3] @ C, q, u, J, params)
 
 
 def contact_diagnostics(jpos, jvel, params, rear_rim: Rim | None = None, front_rim: Rim | None = None) -> dict:
