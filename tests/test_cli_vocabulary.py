@@ -143,13 +143,14 @@ def test_compare_sweep_and_bench_take_one_default_engine_set(monkeypatch, tmp_pa
     from gyrowheel.cli.common import default_engines
     from gyrowheel.harness import bench, capabilities, compare, sweep
 
-    def expect(name):
+    def expect(name):  # an engine declared in_default_set=False (mujoco_warp) runs only when named
         sc = scenarios.load(name)
-        return [n for n in capabilities.supporting(sc) if engines.is_available(n)[0]]
+        return [n for n in capabilities.supporting(sc) if engines.is_available(n)[0] and engines.spec(n).in_default_set]
 
     robot, bike = expect("paper_robot"), expect("whipple_benchmark")
     assert robot and bike and "kane" in bike  # since issue 20 every engine builds both models
     assert default_engines(scenarios.load("paper_robot"), quiet=True) == robot
+    assert "mujoco_warp" not in robot and not engines.spec("mujoco_warp").in_default_set
     for engines_opt in ([], ["--engines", "all"]):
         got = _captured(monkeypatch, compare, "run_compare")
         assert main(["compare", "--scenario", "paper_robot", "--out", str(tmp_path / "c"), "--quiet", *engines_opt]) == 2

@@ -190,6 +190,10 @@ def test_the_engines_bodies_are_the_models_body_table(spec):
 
     if spec.reference:
         pytest.skip("the reference integrates the model's own equations")
+    # float64 engines: 1e-14 (the repr'd numbers stored); float32 ones (EngineSpec.precision): each
+    # number is rounded once to float32 (2^-24 relative) and the inertia rebuilt from rounded principal
+    # moments and axes (a few roundings): 4 float32 ulps, 4 * 2^-23 = 4.8e-7 relative
+    rt = 1e-14 if spec.precision == "float64" else 4 * 2.0**-23
     for model in spec.models:
         read = load_ref(spec.bodies[model])
         for sc in _scenarios_of(model):
@@ -212,7 +216,7 @@ def test_the_engines_bodies_are_the_models_body_table(spec):
             for key, (m, inertia, ph) in groups.items():
                 want_m = sum(table[b].mass for b in key)
                 want_I = sum(np.asarray(table[b].inertia) for b in key)
-                np.testing.assert_allclose(m, want_m, rtol=1e-14, atol=0, err_msg=f"{spec.name} {key} mass")
-                np.testing.assert_allclose(inertia, want_I, rtol=1e-14, atol=ph + 1e-15 * np.abs(want_I).max(),
+                np.testing.assert_allclose(m, want_m, rtol=rt, atol=0, err_msg=f"{spec.name} {key} mass")
+                np.testing.assert_allclose(inertia, want_I, rtol=rt, atol=ph + 0.1 * rt * np.abs(want_I).max(),
                                            err_msg=f"{spec.name} {key} inertia")
             assert sum(g[0] for g in groups.values()) > 0.0  # something was read back

@@ -118,6 +118,12 @@ class EngineSpec:
     # with the model's body table, ModelSpec.bodies)
     bodies: dict = field(default_factory=dict)
     reference: bool = False  # the analytic reference
+    # the arithmetic the engine steps in: float64, or float32 (MuJoCo Warp, MJX on an accelerator);
+    # the contract's read-back compares to that precision's rounding
+    precision: str = "float64"
+    # in the default engine set of compare, bench, sweep and `--engines all` when installed; False:
+    # only when named (an engine whose one-by-one runs cost minutes here, e.g. on Warp's CPU device)
+    in_default_set: bool = True
     # fills the settings a user did not give (name -> string or value) before they are checked:
     # a preset such as "PyBullet's own defaults"; None: the declared defaults
     preset: Callable[[dict], dict] | None = None

@@ -201,14 +201,20 @@ def scenario_list(values, default) -> list:
 def default_engines(sc, quiet: bool = False) -> list:
     """The default engine set of compare, sweep and bench (and ``--engines all``): every
     installed engine that builds ``sc``'s model and runs every feature it uses, in registry
-    order; the left-out ones are named once on stderr (unless ``quiet``)."""
+    order, less those declared ``in_default_set=False``; the left-out ones are named once on
+    stderr (unless ``quiet``)."""
     from .. import engines as eng
     from ..harness import capabilities
 
     runs = capabilities.supporting(sc)
     lacking = [n for n in eng.ENGINES if n not in runs]
+    named = [n for n in runs if not eng.spec(n).in_default_set]  # run only when named (EngineSpec)
+    runs = [n for n in runs if n not in named]
     missing = [n for n in runs if not eng.is_available(n)[0]]
     if not quiet:
+        if named:
+            print(f"not run unless named with --engines (slow one by one here; docs/engine_contract.md): "
+                  f"{', '.join(named)}", file=sys.stderr)
         if lacking:
             print(f"not run on {sc.name} (they do not build its model or lack a feature it uses; "
                   f"docs/capabilities.md): {', '.join(lacking)}", file=sys.stderr)

@@ -34,6 +34,8 @@ ENGINES = {
     "pinocchio": "gyrowheel.engines.pinocchio",
     "exudyn": "gyrowheel.engines.exudyn",
     "drake": "gyrowheel.engines.drake",
+    "mujoco_warp": "gyrowheel.engines.mujoco.warp",
+    "dart": "gyrowheel.engines.dart",
 }
 
 
