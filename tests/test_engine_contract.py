@@ -220,3 +220,24 @@ def test_the_engines_bodies_are_the_models_body_table(spec):
                 np.testing.assert_allclose(inertia, want_I, rtol=rt, atol=ph + 0.1 * rt * np.abs(want_I).max(),
                                            err_msg=f"{spec.name} {key} inertia")
             assert sum(g[0] for g in groups.values()) > 0.0  # something was read back
+
+
+@pytest.mark.parametrize("name,scenario", [("kane", "paper_robot"), ("kane", "falling_disk"), ("kane", "ctrl_balance"),
+                                           ("mujoco", "paper_robot"), ("kane", "whipple_benchmark")])
+def test_the_run_loops_array_path_folds_segments_as_the_row_path(name, scenario, monkeypatch):
+    """runloop._take_on_samples (a segment on the sample grid folded in a few array operations;
+    issue 22) gives the rows, columns and stop of the row-by-row fold, bit for bit."""
+    from gyrowheel import runloop
+
+    require_engine(name)
+    sc = scenarios.load(scenario)
+    a = engines.simulate(name, sc, duration=min(sc.duration, 1.5))
+    monkeypatch.setattr(runloop, "_take_on_samples", lambda *args: None)
+    b = engines.simulate(name, sc, duration=min(sc.duration, 1.5))
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.u, b.u)
+    assert list(a.extra) == list(b.extra)
+    for k in a.extra:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert a.meta["stop"] == b.meta["stop"]

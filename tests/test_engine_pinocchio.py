@@ -420,3 +420,22 @@ def test_cli_simulate(tmp_path):
     tr = Trajectory.read_csv(out)
     assert tr.meta["engine"] == "pinocchio" and tr.meta["settings"]["path"] == "jacobian"
     assert tr.t[-1] == pytest.approx(0.2) and "constraint_residual" in tr.columns
+
+
+@pytest.mark.parametrize("path", ["kinematic", "jacobian"])
+def test_batched_states_equal_the_right_hand_sides(pe, path):
+    """Dynamics.states (every row's (q, v) in one call, for the diagnostics; issue 22) is
+    Dynamics.state row by row, bit for bit."""
+    from gyrowheel.engines.pinocchio.gyrover.sim import PinocchioStepper
+    from gyrowheel.engines.pinocchio import ENGINE
+
+    st = ENGINE.make(scenarios.load("paper_robot"), {"path": path})
+    assert isinstance(st, PinocchioStepper)
+    rng = np.random.default_rng(5)
+    t = np.sort(rng.uniform(0.0, 2.0, 15))
+    Y = st.y0[None, :] + 0.1 * rng.normal(size=(15, st.N_Y))
+    Q, V = st.dyn.states(t, Y)
+    for i in range(len(t)):
+        q, v = st.dyn.state(float(t[i]), Y[i])
+        np.testing.assert_array_equal(Q[i], q)
+        np.testing.assert_array_equal(V[i], v)

@@ -514,3 +514,36 @@ def test_friction_follows_the_scenarios_law(E, model, reference):
     slow = abs(ref["u3"][-1] - ref["u3"][0])
     assert slow > 0.1
     assert metrics.trajectory_errors(tr, ref)["err_u3_max"] < 0.05 * slow
+
+
+@pytest.mark.parametrize("name,settings", [("paper_robot", {}), ("paper_disk", {}),
+                                           ("paper_robot", {"carrier_inertia": 0.01})])
+def test_vectorised_energy_is_the_mass_matrix_energy(E, pb, name, settings):
+    """engine_energies (the chain's link masses and inertias, many states at once; issue 22) equals
+    1/2 qdot^T M qdot + V with Bullet's calculateMassMatrix, state by state, to roundoff."""
+    sim = _make(E, _sc(name), **settings)
+    assert sim._links is not None
+    rng = np.random.default_rng(3)
+    jp = rng.normal(size=(20, sim.n_dof))
+    jv = 10.0 * rng.normal(size=(20, sim.n_dof))
+    E0 = np.array([sim.engine_energy(a, b) for a, b in zip(jp, jv)])
+    np.testing.assert_allclose(sim.engine_energies(jp, jv), E0, rtol=1e-13, atol=1e-12)
+    sim.close()
+
+
+def test_on_grid_advance_reads_as_the_per_sample_path(E, monkeypatch):
+    """The advance that maps a whole chunk at once gives the rows and diagnostics of the one that
+    reads and maps each sample on its own (0.2 s of paper_robot)."""
+    from gyrowheel import engines
+    from gyrowheel.engines.pybullet.gyrover import sim as S
+
+    fast = engines.simulate("pybullet", _sc(), duration=0.2)
+    monkeypatch.setattr(S.PyBulletStepper, "_grid_steps", lambda self, goals: None)
+    slow = engines.simulate("pybullet", _sc(), duration=0.2)
+    np.testing.assert_array_equal(fast.t, slow.t)
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(fast.u, slow.u, rtol=0, atol=1e-12)
+    assert list(fast.extra) == list(slow.extra)
+    for k in slow.extra:
+        np.testing.assert_allclose(fast[k], slow[k], rtol=1e-13, atol=1e-14, err_msg=k)
+    assert fast.meta["stats"]["steps"] == slow.meta["stats"]["steps"]

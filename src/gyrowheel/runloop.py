@@ -373,6 +373,11 @@ class _Events:
 
     def __init__(self, spec, scenario):
         self.items = [(ev, spec.index(ev.column), float(ev.limit(scenario))) for ev in spec.events]
+        # (column, the smallest limit on it): no row is past any event when every |x| is below these
+        least: dict = {}
+        for _, col, lim in self.items:
+            least[col] = min(lim, least.get(col, math.inf))
+        self.least_limits = tuple(least.items())
 
     def first_over(self, X: np.ndarray, n: int):
         """(row j >= 1, event, column, limit) of the first row in X[1:n] past any event's limit
@@ -401,10 +406,43 @@ def _put_stop(out: _Output, t: float, x: np.ndarray, e: dict, tol: float) -> Non
         out.put(t, x, e)
 
 
+def _take_on_samples(st, sx, seg: Segment, out: _Output, target, tol, events: _Events, t_samples):
+    """:func:`_take` of the usual segment, in a few array operations: it reaches the target, every
+    row is finite, none is past an event's limit, it reports no failure, and its first rows are the
+    samples it covers (rows after them are allowed, rows before or between them are not). Returns
+    what :func:`_take` returns (its stop None), or None where the segment is not such a one
+    (:func:`_take` then folds it row by row, as before; issue 22)."""
+    m = st.shape[0]
+    if m == 0 or seg.failure is not None or st[-1] < target - tol:
+        return None
+    if not math.isfinite(float(sx.sum())):  # a non-finite row (or an overflowing sum): the full path
+        return None
+    for col, lim in events.least_limits:
+        if float(np.abs(sx[:, col]).max()) >= lim:
+            return None
+    t_last = float(st[-1])
+    k0 = out.k
+    k1 = int(np.searchsorted(t_samples, t_last + tol, side="right"))
+    mm = k1 - k0
+    if mm > m:
+        return None
+    if mm > 0 and not np.array_equal(st[:mm], t_samples[k0:k1]):  # (the samples themselves: increasing)
+        if float(np.abs(st[:mm] - t_samples[k0:k1]).max()) > tol or (mm > 1 and not (np.diff(st[:mm]) > 0).all()):
+            return None
+    extra = {k: np.asarray(v, dtype=float).reshape(-1) for k, v in seg.extra.items()}
+    if mm > 0:
+        out.put(t_samples[k0:k1], sx[:mm], {k: v[:mm] for k, v in extra.items()})
+    out.k = k1
+    return None, t_last, sx[-1].copy(), {k: v[-1] for k, v in extra.items()}
+
+
 def _take(seg: Segment, out: _Output, t_prev, x_prev, e_prev, target, tol, events: _Events, scenario, t_samples):
     """Fold one segment into the output; returns (stop or None, t, x, extra) of the last state."""
     st = np.asarray(seg.t, dtype=float).reshape(-1)
     sx = np.asarray(seg.x, dtype=float).reshape(-1, out.n_row)
+    fast = _take_on_samples(st, sx, seg, out, target, tol, events, t_samples)
+    if fast is not None:
+        return fast
     T = np.concatenate([[t_prev], st])
     X = np.vstack([x_prev[None, :], sx])
     E = {k: np.concatenate([[e_prev.get(k, np.nan)], np.asarray(v, dtype=float).reshape(-1)])

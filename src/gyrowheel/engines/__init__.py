@@ -110,12 +110,14 @@ def simulate(name: str, scenario, settings: dict | None = None, *, duration: flo
     with _interrupts() as guard:
         stepper = sp.make(scenario, settings)
         t1 = time.perf_counter()
+        c1 = time.process_time()
         res: RunResult = run(stepper, scenario, t_samples, progress=progress, controller=controller,
                              max_wall_s=max_wall_s, max_steps=max_steps,
                              notice=None if notice is None else (lambda m: notice(f"{name}: {m}")),
                              interrupts=guard)
     _reraise(guard["hit"])  # the run stopped at the advance the signal came in; nothing of it is returned
     t2 = time.perf_counter()
+    c2 = time.process_time()
     extra = dict(res.extra)
     # the model's invariant columns; a free rotor reports its spin rate (column q8dot) and the
     # energies then use it (a held rotor is held at the scenario's Omega by definition of the
@@ -151,6 +153,13 @@ def simulate(name: str, scenario, settings: dict | None = None, *, duration: flo
     }
     if hasattr(controller, "spec"):
         meta["controller"] = controller.spec.describe()
+    # after the run: the invariant and controller columns and this metadata (bench/overhead.py
+    # counts run_s + columns_s as the harness's wall)
+    meta["timing"]["columns_s"] = time.perf_counter() - t2
+    # the same two spans in this process's CPU time (all its threads): what a loaded machine's
+    # other jobs change least
+    meta["timing"]["run_cpu_s"] = c2 - c1
+    meta["timing"]["columns_cpu_s"] = time.process_time() - c2
     return Trajectory(t=res.t, q=res.q, u=res.u, extra=extra, meta=meta, coordinates=model.coordinates,
                       speeds=model.speeds)
 

@@ -19,7 +19,7 @@ import numpy as np
 __all__ = [
     "R_x", "R_z", "R_AB", "coordinate_rates", "R_AC", "R_AF", "R_AG", "centre", "contact_point",
     "body_velocities", "angles_from_wheel", "speeds_from_wheel", "contact_slip",
-    "state_from_wheel", "unwrap_like",
+    "state_from_wheel", "unwrap_like", "wheel_angles",
 ]
 
 
@@ -122,6 +122,13 @@ def body_velocities(q1, q2, q7, u1, u2, u3, q7d, Omega, Rw):
 
 def angles_from_wheel(R_AC_):
     """(q1, q2, q3) from the wheel's orientation, each in (-pi, pi]; see :func:`unwrap_like`."""
+    return wheel_angles(R_AC_)[:3]
+
+
+def wheel_angles(R_AC_):
+    """(q1, q2, q3, R_AB(q1, q2)): :func:`angles_from_wheel` and the lean frame it computes on the
+    way, for the callers that need both (:func:`state_from_wheel`, :func:`contact_slip` take it
+    as ``angles``: the same numbers, computed once; issue 22)."""
     R = _a(R_AC_)
     b3 = R[..., :, 2]  # the axle: (cos q2 sin q1, -cos q2 cos q1, sin q2)
     q2 = np.arcsin(np.clip(b3[..., 2], -1.0, 1.0))
@@ -129,7 +136,7 @@ def angles_from_wheel(R_AC_):
     RB = R_AB(q1, q2)
     c1 = R[..., :, 0]
     q3 = np.arctan2(np.sum(c1 * RB[..., :, 1], -1), np.sum(c1 * RB[..., :, 0], -1))
-    return q1, q2, q3
+    return q1, q2, q3, RB
 
 
 def speeds_from_wheel(R_AC_, w_C):
@@ -140,15 +147,16 @@ def speeds_from_wheel(R_AC_, w_C):
     return tuple(np.sum(w * RB[..., :, i], -1) for i in range(3))
 
 
-def contact_slip(R_AC_, x_C, v_C, w_C, Rw):
+def contact_slip(R_AC_, x_C, v_C, w_C, Rw, angles=None):
     """Kinematics of the ideal contact of a knife-edge wheel with pose (R_AC, x_C).
 
     Returns dict: ``P`` the lowest rim point (m), ``vP`` the velocity of the wheel's material
     point there (m/s, all three components), ``slip`` its horizontal part, ``slip_speed`` the
     norm of that, ``penetration`` Rw cos q2 - z(C*) (m, positive = the rim is below the ground).
+    ``angles``: :func:`wheel_angles` of R_AC when the caller has it.
     """
-    q1, q2, _ = angles_from_wheel(R_AC_)
-    b2 = R_AB(q1, q2)[..., :, 1]
+    q1, q2, _, RB = angles if angles is not None else wheel_angles(R_AC_)
+    b2 = RB[..., :, 1]
     x_C, v_C, w_C = _a(x_C), _a(v_C), _a(w_C)
     P = x_C - Rw * b2
     vP = v_C + np.cross(w_C, P - x_C)
@@ -163,11 +171,11 @@ def contact_slip(R_AC_, x_C, v_C, w_C, Rw):
     }
 
 
-def state_from_wheel(R_AC_, x_C, w_C, Rw):
+def state_from_wheel(R_AC_, x_C, w_C, Rw, angles=None):
     """(q1..q5, u1..u3) of a wheel pose and angular velocity; q4, q5 the lowest rim point
-    (the angles and the lean frame computed once: what angles_from_wheel and speeds_from_wheel give)."""
-    q1, q2, q3 = angles_from_wheel(R_AC_)
-    RB = R_AB(q1, q2)
+    (the angles and the lean frame computed once: what angles_from_wheel and speeds_from_wheel give).
+    ``angles``: :func:`wheel_angles` of R_AC when the caller has it."""
+    q1, q2, q3, RB = angles if angles is not None else wheel_angles(R_AC_)
     w = _a(w_C)
     u1, u2, u3 = (np.sum(w * RB[..., :, i], -1) for i in range(3))
     P = _a(x_C) - Rw * RB[..., :, 1]

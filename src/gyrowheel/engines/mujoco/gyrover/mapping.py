@@ -170,10 +170,26 @@ def wheel_motion(qpos, qvel, lay: Layout):
         # the chain's joint axes: heading about a_z, lean about -b1, wheel about b3
         w_C = (qvel[:, lay.heading, None] * az - qvel[:, lay.lean, None] * RB[:, :, 0]
                + qvel[:, lay.wheel, None] * RB[:, :, 2])
-        return kin.R_AC(q1, q2, q3), x_C, v_C, w_C
+        return Motion((kin.R_AC(q1, q2, q3), x_C, v_C, w_C))
     R_AC = R_B0 @ quat_to_mat(qpos[:, lay.quat:lay.quat + 4])
     w_C = np.einsum("nij,nj->ni", R_AC, qvel[:, lay.ang:lay.ang + 3])
-    return R_AC, x_C, v_C, w_C
+    return Motion((R_AC, x_C, v_C, w_C))
+
+
+class Motion(tuple):
+    """:func:`wheel_motion`'s (R_AC, x_C, v_C, w_C), keeping the wheel's angles once computed
+    (:func:`wheel_angles`), so that the rows and the contact diagnostics share them."""
+
+    angles = None
+
+
+def wheel_angles(R_AC, motion=None):
+    """kinematics.wheel_angles of R_AC, computed once per :class:`Motion`."""
+    if motion is None or not isinstance(motion, Motion):
+        return kin.wheel_angles(R_AC)
+    if motion.angles is None:
+        motion.angles = kin.wheel_angles(R_AC)
+    return motion.angles
 
 
 def lean(qpos, lay: Layout):
@@ -187,7 +203,7 @@ def lean(qpos, lay: Layout):
     return np.arcsin(np.clip(2.0 * (y * z - w * x) / n2, -1.0, 1.0))
 
 
-def from_engine(qpos, qvel, Rw, lay: Layout, *, q7=None, like=None):
+def from_engine(qpos, qvel, Rw, lay: Layout, *, q7=None, like=None, motion=None):
     """Paper state (q (N, 6), u (N, 3)) of N engine states.
 
     hinge chain: q1, q2, q3 are the hinge readings (continuous). ball chain: q1, q2, q3 from
@@ -195,11 +211,12 @@ def from_engine(qpos, qvel, Rw, lay: Layout, *, q7=None, like=None):
     within pi of ``like`` = (q1, q3) when given; the robot's q3 continued along its carrier
     hinge. q4, q5 are the ideal contact point C* - Rw b2 and u the wheel's angular velocity in
     B, both from kinematics. For the bare disk (no tilt joint) ``q7`` (N,) gives the tilt.
+    ``motion``: :func:`wheel_motion` of these states, when the caller has it already.
     """
     qpos = np.atleast_2d(qpos)
     qvel = np.atleast_2d(qvel)
-    R_AC, x_C, _, w_C = wheel_motion(qpos, qvel, lay)
-    q1, q2, q3, q4, q5, u1, u2, u3 = kin.state_from_wheel(R_AC, x_C, w_C, Rw)
+    R_AC, x_C, _, w_C = motion if motion is not None else wheel_motion(qpos, qvel, lay)
+    q1, q2, q3, q4, q5, u1, u2, u3 = kin.state_from_wheel(R_AC, x_C, w_C, Rw, angles=wheel_angles(R_AC, motion))
     if lay.chain == "hinge":
         q1, q2, q3 = qpos[:, lay.heading], qpos[:, lay.lean], qpos[:, lay.wheel]
     else:
@@ -242,12 +259,12 @@ def normalize(qpos, lay: Layout):
     return qpos
 
 
-def contact_diagnostics(qpos, qvel, Rw, lay: Layout):
+def contact_diagnostics(qpos, qvel, Rw, lay: Layout, *, motion=None):
     """``slip`` (m/s): horizontal speed of the wheel's material point at the ideal contact (the
     lowest rim point in the wheel plane), from the state itself; ``penetration`` (m):
-    Rw cos q2 - z(C*)."""
-    R_AC, x_C, v_C, w_C = wheel_motion(qpos, qvel, lay)
-    c = kin.contact_slip(R_AC, x_C, v_C, w_C, Rw)
+    Rw cos q2 - z(C*). ``motion``: :func:`wheel_motion` of these states, when the caller has it."""
+    R_AC, x_C, v_C, w_C = motion if motion is not None else wheel_motion(qpos, qvel, lay)
+    c = kin.contact_slip(R_AC, x_C, v_C, w_C, Rw, angles=wheel_angles(R_AC, motion))
     return {"slip": c["slip_speed"], "penetration": c["penetration"]}
 
 

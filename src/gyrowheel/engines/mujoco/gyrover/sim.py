@@ -158,9 +158,10 @@ class MujocoStepper:
         qvel = states[:, self.i_qvel:self.i_qvel + m.nv]
         Rw = self.scenario.params.Rw
         q7 = None if lay.rotor else self.inputs.table(t)[0]
-        q, u = mapping.from_engine(qpos, qvel, Rw, lay, q7=q7, like=self.like)
+        motion = mapping.wheel_motion(qpos, qvel, lay)  # once, for the rows and the diagnostics
+        q, u = mapping.from_engine(qpos, qvel, Rw, lay, q7=q7, like=self.like, motion=motion)
         self.like = (float(q[-1, 0]), float(q[-1, 2]))
-        extra = mapping.contact_diagnostics(qpos, qvel, Rw, lay)
+        extra = mapping.contact_diagnostics(qpos, qvel, Rw, lay, motion=motion)
         # MuJoCo's own T + V (sensors), less the armatures' kinetic energy (no physical body)
         extra["engine_energy"] = sens[:, 0] + sens[:, 1] - 0.5 * np.sum(self.arm * qvel**2, axis=1)
         # MuJoCo's own contact (sensor rim_contact: found, force (3), dist, linvel (3))

@@ -80,6 +80,17 @@ def _pre_kinematic(t, y, p, iq, ws, S):
 
 
 @numba.njit(cache=True)
+def _states_kinematic(t, Y, p, iq, ws, S, Q, V):
+    """Q[i], V[i] = the chain's (q, v) at (t[i], Y[i]), as the kinematic path's right-hand side
+    builds them (:func:`_pre_kinematic`, the same arithmetic), for many rows in one call."""
+    for i in range(t.shape[0]):
+        _pre_kinematic(t[i], Y[i], p, iq, ws, S)
+        for k in range(7):
+            Q[i, k] = ws[_Q + k]
+            V[i, k] = ws[_V + k]
+
+
+@numba.njit(cache=True)
 def _set_q(t, y, p, iq, ws):
     _inputs(t, p, ws)
     mapping.set_q(y, ws[_IN], ws[_IN + 4], iq, ws[_Q:_Q + 7])
@@ -387,6 +398,21 @@ class Dynamics:
         """(q, v) of the chain at (t, y), as the right-hand side builds them (copies)."""
         self.rhs(t, np.asarray(y, dtype=float))
         return self.q.copy(), self.v.copy()
+
+    def states(self, t, Y):
+        """(Q, V), each (n, 7): :meth:`state` of every row (t[i], Y[i]), bit for bit; the kinematic
+        path in one compiled call (no mass matrix or bias: q and v are built before them)."""
+        t = np.ascontiguousarray(t, dtype=float)
+        Y = np.ascontiguousarray(Y, dtype=float).reshape(-1, mapping.N_Y)
+        n = t.shape[0]
+        Q, V = np.empty((n, 7)), np.empty((n, 7))
+        if self.path == "kinematic":
+            _states_kinematic(t, Y, self.p, self.iq, self.ws, self.S, Q, V)
+        else:
+            for i in range(n):
+                self.rhs(float(t[i]), Y[i])
+                Q[i], V[i] = self.q, self.v
+        return Q, V
 
     def parts(self, t: float, y) -> list:
         """The right-hand side's parts at (t, y) as (label, zero-argument callable), in call order,

@@ -263,29 +263,28 @@ class PinocchioStepper:
         data = self._diag_data
         wid = self.layout.jid[4]
         n = len(t)
-        R = np.empty((n, 3, 3))
-        xC = np.empty((n, 3))
-        vC = np.empty((n, 3))
-        wC = np.empty((n, 3))
+        H = np.empty((n, 4, 4))  # the wheel joint's placement (rotation, translation), homogeneous
+        Vw = np.empty((n, 6))  # its velocity (linear, angular), LOCAL_WORLD_ALIGNED
         E = np.empty(n)
         LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         finite = np.isfinite(Y).all(axis=1)
+        # every row's (q, v) in one compiled call (the right-hand side's own kernel, bit for bit;
+        # issue 22: a whole right-hand side per row was a third of the diagnostics' cost)
+        Q, V = self.dyn.states(t, np.where(finite[:, None], Y, 0.0))
+        KE, PE, velocity, oMi = pin.computeKineticEnergy, pin.computePotentialEnergy, pin.getVelocity, data.oMi
         for i in range(n):
             if not finite[i]:  # a state the run loop will cut
-                R[i], xC[i], vC[i], wC[i], E[i] = np.eye(3), np.nan, np.nan, np.nan, np.nan
+                H[i], Vw[i], E[i] = np.eye(4), np.nan, np.nan
+                H[i, :3, 3] = np.nan
                 continue
-            q, v = self.dyn.state(float(t[i]), Y[i])
             # the kinetic energy runs the first-order forward kinematics (oMi and v of every joint),
             # which the potential energy and the wheel's velocity then read: three calls, not four
-            # (the same numbers bit for bit; issue 22)
-            kin_e = pin.computeKineticEnergy(model, data, q, v)
-            E[i] = kin_e + pin.computePotentialEnergy(model, data)
-            M = data.oMi[wid]
-            R[i] = M.rotation
-            xC[i] = M.translation
-            vel = pin.getVelocity(model, data, wid, LWA)
-            vC[i] = vel.linear
-            wC[i] = vel.angular
-        cs = kin.contact_slip(R, xC, vC, wC, self.scenario.params.Rw)
+            # (the same numbers bit for bit; issue 22); one conversion each of the placement and
+            # the velocity (homogeneous, vector), not two
+            kin_e = KE(model, data, Q[i], V[i])
+            E[i] = kin_e + PE(model, data)
+            H[i] = oMi[wid].homogeneous
+            Vw[i] = velocity(model, data, wid, LWA).vector
+        cs = kin.contact_slip(H[:, :3, :3], H[:, :3, 3], Vw[:, :3], Vw[:, 3:], self.scenario.params.Rw)
         return {"constraint_residual": np.linalg.norm(cs["vP"], axis=1), "slip": cs["slip_speed"],
                 "penetration": cs["penetration"], "engine_energy": E}

@@ -7,7 +7,9 @@ state there. With constant inputs the interval's steps are one ``stepSimulation`
 the inputs applied before each. Off the dt grid (dt not dividing the sample interval, e.g. the
 "pybullet" preset's 1/240 s) the stepper returns its states at its own steps and the state at
 the sample time by the run loop's cubic Hermite between the two steps around it (it keeps the
-step beyond as a look-ahead for the next advance).
+step beyond as a look-ahead for the next advance). On the dt grid (the default) an advance reads
+only the joint states and contact points after each sample's steps and maps them, with the
+diagnostics and the engine's energy, once for the whole advance (:meth:`PyBulletStepper._advance_on_grid`).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 
 from ....contract import Segment
 from ....models.gyrover import kinematics as kin
-from ....models.gyrover.packed import friction_at, hold_inputs, inputs_at, pack
+from ....models.gyrover.packed import friction_at, hold_inputs, inputs_at, pack, q7_at
 from ....runloop import hermite
 from . import mapping
 from ..console import quiet
@@ -82,6 +84,7 @@ class PyBulletStepper:
         self._tmp = tempfile.TemporaryDirectory(prefix="gyrowheel_pybullet_")
         self._load(s)
         self._configure(s)
+        self._links = self._link_inertia()
         self.Omega = float(scenario.initial.Omega)
         self.friction = scenario.friction.active
         self.t1_zero = scenario.inputs.T1eq.is_zero
@@ -159,6 +162,21 @@ class PyBulletStepper:
                 pb.setJointMotorControl2(b, j, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0,
                                          physicsClientId=c)
         self.masses = np.array([pb.getDynamicsInfo(b, j, physicsClientId=c)[0] for j in range(-1, self.nj)])
+
+    def _link_inertia(self):
+        """(masses (nj,), principal inertias (nj, 3)) of the chain's links as Bullet holds them, for
+        :meth:`engine_energies`; None (the energy then comes from calculateMassMatrix) for the
+        floating variant or where a link's inertial frame is not its link frame."""
+        if self.floating or self.nj != 8:
+            return None
+        m, inertia = [], []
+        for j in range(self.nj):
+            d = pb.getDynamicsInfo(self.body, j, physicsClientId=self.cid)
+            if any(v != 0.0 for v in d[3]) or tuple(d[4]) != (0.0, 0.0, 0.0, 1.0):
+                return None
+            m.append(d[0])
+            inertia.append(d[2])
+        return np.array(m), np.array(inertia)
 
     def _place(self):
         """The scenario's initial state, the rotor motor, the tilt target and T2."""
@@ -262,6 +280,43 @@ class PyBulletStepper:
         M = np.array(pb.calculateMassMatrix(self.body, list(jpos), physicsClientId=self.cid))
         return 0.5 * jvel @ M @ jvel + self.params.g * jpos[2] * self.masses.sum()
 
+    def engine_energies(self, jpos: np.ndarray, jvel: np.ndarray) -> np.ndarray:
+        """:meth:`engine_energy` of many joint states (N, n_dof) at once, from the chain's own link
+        masses and inertias (:meth:`_link_inertia`): every link's origin and centre of mass is C*
+        (docs: build.py), so T = 1/2 sum_links (m |v_link|^2 + w^T I w) with each link's angular
+        velocity in its own frame: the same quadratic form as 1/2 qdot^T M(q) qdot of Bullet's mass
+        matrix (to roundoff; tests/test_engine_pybullet.py compares them), without a
+        calculateMassMatrix call per sample."""
+        jpos = np.asarray(jpos, dtype=float).reshape(-1, self.n_dof)
+        jvel = np.asarray(jvel, dtype=float).reshape(-1, self.n_dof)
+        if self._links is None:
+            return np.array([self.engine_energy(a, b) for a, b in zip(jpos, jvel)])
+        m, inertia = self._links
+        vx, vy, vz = jvel[:, 0], jvel[:, 1], jvel[:, 2]
+        v2 = vx * vx + vy * vy
+        T = m[0] * vx * vx + m[1] * v2 + m[2:].sum() * (v2 + vz * vz)
+        q1d, q2, q2d, q3, q3d = jvel[:, 3], jpos[:, 4], jvel[:, 4], jpos[:, 5], jvel[:, 5]
+
+        def rot(I, w1, w2, w3):
+            return I[0] * w1 * w1 + I[1] * w2 * w2 + I[2] * w3 * w3
+
+        T = T + rot(inertia[3], 0.0, 0.0, q1d)  # heading link H: q1dot about h3 = a_z
+        # the carrier B: q1dot a_z - q2dot b1, in B (a_z = (0, cos q2, sin q2) there)
+        w1, w2, w3 = -q2d, q1d * np.cos(q2), q1d * np.sin(q2)
+        T = T + rot(inertia[4], w1, w2, w3)
+        c3, s3 = np.cos(q3), np.sin(q3)  # the wheel C: B turned by q3 about b3
+        T = T + rot(inertia[5], c3 * w1 + s3 * w2, -s3 * w1 + c3 * w2, w3 + q3d)
+        if self.n_dof == 8:  # the gimbal F: B turned by -q7 about b1; the rotor G: F turned by q8 about f3
+            q7, q7d, q8, q8d = jpos[:, 6], jvel[:, 6], jpos[:, 7], jvel[:, 7]
+            c7, s7 = np.cos(q7), np.sin(q7)
+            f1, f2, f3 = w1 - q7d, c7 * w2 - s7 * w3, s7 * w2 + c7 * w3
+            T = T + rot(inertia[6], f1, f2, f3)
+            c8, s8 = np.cos(q8), np.sin(q8)
+            T = T + rot(inertia[7], c8 * f1 + s8 * f2, -s8 * f1 + c8 * f2, f3 + q8d)
+        else:  # bare disk: gimbal and rotor fixed to the carrier
+            T = T + rot(inertia[6], w1, w2, w3) + rot(inertia[7], w1, w2, w3)
+        return 0.5 * T + self.params.g * jpos[:, 2] * self.masses.sum()
+
     def contact_depth(self) -> float:
         """The deepest penetration of Bullet's own contact points (m, > 0 inside; nan: none)."""
         cps = pb.getContactPoints(self.ground, self.body, -1, self.jw, physicsClientId=self.cid)
@@ -358,6 +413,9 @@ class PyBulletStepper:
         """Step to every wanted sample time up to t_target, a state at each (one call per sample
         interval keeps the run loop's per-advance work out of the per-sample cost)."""
         goals = [float(t) for t in t_want if t < t_target - 1e-12 * max(1.0, t_target)] + [t_target]
+        steps = self._grid_steps(goals)
+        if steps is not None:
+            return self._advance_on_grid(goals, steps)
         times, rows = [], []
         for g in goals:
             ts, rs = self._advance_to(g)
@@ -366,6 +424,77 @@ class PyBulletStepper:
             if not ts or ts[-1] < g - 1e-12 * max(1.0, g) or not _ok(rs[-1][1], self.scenario):
                 break  # fell or not finite: the run loop stops here
         return _segment(times, rows)
+
+    def _grid_steps(self, goals) -> list[int] | None:
+        """The step of every goal when all lie on the dt grid past the current step and nothing is
+        pending from an earlier advance (no look-ahead step), for the chain: else None (then
+        :meth:`_advance_to` takes them one by one)."""
+        if self.floating or self.n_emitted != self.n:
+            return None
+        out, last, dt = [], self.n, self.dt
+        for g in goals:
+            x = g / dt
+            n = int(round(x))
+            if abs(n - x) > 1e-9 or n <= last:
+                return None
+            out.append(n)
+            last = n
+        return out
+
+    def _advance_on_grid(self, goals, steps) -> Segment:
+        """:meth:`advance` with every goal on the step grid: the engine's joint state and contact
+        points are read after each goal's steps, and mapped, diagnosed and given their energy once
+        for the whole advance, vectorised (the same formulas as :meth:`_read`, to roundoff)."""
+        c, b, mov, ground, jw = self.cid, self.body, self.moving, self.ground, self.jw
+        get_states, get_contacts = pb.getJointStates, pb.getContactPoints
+        fall = math.radians(self.scenario.events.fall_angle_deg)
+        nan, isfinite = math.nan, math.isfinite
+        states, depth = [], []
+        # constant inputs with T2 = 0 and the steps per call already set in Bullet: the steps of
+        # _step_to's first branch, without its per-call set-up (the same calls, the same stats)
+        fast = self._const_inputs() and inputs_at(self.n * self.dt, self.p)[3] == 0.0
+        sub = self.settings["substeps"]
+        st, step, clock = self._stats, pb.stepSimulation, time.perf_counter
+        for n_goal in steps:
+            k = n_goal - self.n
+            kk = self.current_k
+            if fast and kk and (sub or k) == kk and k % kk == 0:
+                ncalls = k // kk
+                t0 = clock()
+                for _ in range(ncalls):
+                    step(physicsClientId=c)
+                st["engine_s"] += clock() - t0
+                st["step_calls"] += ncalls
+                st["steps"] += k
+                self.n = n_goal
+            else:
+                self._step_to(n_goal)
+            js = get_states(b, mov, physicsClientId=c)
+            states.append(js)
+            depth.append(-min((cp[8] for cp in get_contacts(ground, b, -1, jw, physicsClientId=c)), default=nan))
+            q2 = js[4][0]
+            if not (abs(q2) < fall) or not all(isfinite(x[0]) and isfinite(x[1]) for x in js):
+                break  # fell or not finite: the run loop stops here
+        m = len(states)
+        jp = np.array([[x[0] for x in js] for js in states])
+        jv = np.array([[x[1] for x in js] for js in states])
+        t = np.array(goals[:m])
+        q7 = q7_at(t, self.p) if self.bare else None
+        q, u, ext = mapping.from_engine(jp, jv, self.params.Rw, rim=self.rim, q7=q7)
+        X = np.hstack([q, u])
+        extra = {"slip": ext["slip"], "penetration": ext["penetration"], "contact_depth": np.array(depth),
+                 "engine_energy": self.engine_energies(jp, jv)}
+        if not self.bare:
+            extra["q8dot"] = jv[:, 7].copy()
+        ok = np.all(np.isfinite(X), axis=1) & (np.abs(X[:, 1]) < fall)
+        if not ok.all():  # the first row that fell or is not finite ends the segment
+            m = int(np.argmin(ok)) + 1
+            t, X, extra = t[:m], X[:m], {k: v[:m] for k, v in extra.items()}
+        # the last two states, as _read leaves them (for the advances that go one by one)
+        last = [(steps[i], X[i], {k: float(v[i]) for k, v in extra.items()}) for i in range(max(0, m - 2), m)]
+        self.prev, self.cur = (last[0], last[1]) if len(last) == 2 else (self.cur, last[0])
+        self.n_emitted = self.n
+        return Segment(t=t, x=X, extra=extra)
 
     def _advance_to(self, t_target: float):
         """(times, rows) of the states up to t_target; rows are (step, paper row, extra)."""
