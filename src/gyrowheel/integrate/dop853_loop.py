@@ -25,8 +25,17 @@ machine code ("dynamic globals": numba then refuses to cache the caller), and a 
 :func:`solve` itself would be keyed on the identity of the functions passed, which never matches
 in a new process. As for any function compiled into another module's cached one, an edit here
 does not invalidate those caches by itself (numba checks the caller's file only): delete the
-models' ``__pycache__/integrator.*.nb[ci]`` after one. The arithmetic that takes no function
-(:func:`rms`, the initial step, the step-size control, :func:`interp`) is cached as usual.
+models' ``__pycache__/integrator.*.nb[ci]`` after one (``gyrowheel._numba_cache`` does it on
+import). The arithmetic that takes no function (:func:`rms`, the initial step, the step-size
+control, :func:`interp`) is cached as usual; the step's kernels (stages, error norm, dense
+output) are the ``*_inline`` ones of :mod:`.dop853_kernels`, inlined here too, so that their loops
+over the state have the constant trip count ``n`` (unrolled: the same operations in the same
+order, the same bits).
+
+Compile time: :func:`solve` copies arrays with explicit loops, never with slice assignments
+(``a[:] = b``, ``K[0, :] = f``): each of those makes numba compile its shape-mismatch error path,
+string formatting included, about 4 of the 13 s that the first run of a model's reference spent
+compiling (docs/kane.md, "The reference's speed"). The copies are the same bits either way.
 """
 
 from __future__ import annotations
@@ -37,7 +46,10 @@ import numba
 import numpy as np
 
 from . import dop853_coefficients as _dc
-from .dop853_kernels import dense_coeffs, dense_point, error_norm, stage
+from .dop853_kernels import dense_coeffs_inline as dense_coeffs
+from .dop853_kernels import dense_point, dense_point_inline
+from .dop853_kernels import error_norm_inline as error_norm
+from .dop853_kernels import stage_inline as stage
 
 __all__ = [
     "METHODS", "COEFFS", "DONE", "EVENT", "STEP_TOO_SMALL", "NOT_FINITE", "SAFETY", "MIN_FACTOR",
@@ -73,12 +85,17 @@ def initial_step_trial(t0, x0, f0, t_end, rtol, atol):
     """The first half of Hairer's initial step (Hairer, Norsett, Wanner, Sec. II.4, as SciPy's
     select_initial_step): returns (h0, x1, scale, d1); the caller evaluates f1 = rhs(t0 + h0, x1)
     and passes it to :func:`initial_step_select` with the rest."""
-    scale = atol + np.abs(x0) * rtol
+    n = x0.shape[0]
+    scale = np.empty(n)  # loops, not array expressions: the same bits, less to compile
+    for j in range(n):
+        scale[j] = atol + abs(x0[j]) * rtol
     d0 = rms(x0, scale)
     d1 = rms(f0, scale)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, t_end - t0)
-    x1 = x0 + h0 * f0
+    x1 = np.empty(n)
+    for j in range(n):
+        x1[j] = x0[j] + h0 * f0[j]
     return h0, x1, scale, d1
 
 
@@ -86,7 +103,10 @@ def initial_step_trial(t0, x0, f0, t_end, rtol, atol):
 def initial_step_select(f0, f1, scale, d1, h0, t0, t_end, max_step):
     """The second half of the initial step (order 7), from :func:`initial_step_trial`'s values
     and f1 = rhs(t0 + h0, x1)."""
-    d2 = rms(f1 - f0, scale) / h0
+    df = np.empty(f0.shape[0])
+    for j in range(f0.shape[0]):
+        df[j] = f1[j] - f0[j]
+    d2 = rms(df, scale) / h0
     if not math.isfinite(d2):  # the trial state left the model's domain (a NaN right-hand side)
         h1 = h0 * 1e-3
     elif d1 <= 1e-15 and d2 <= 1e-15:
@@ -214,7 +234,8 @@ def solve(rhs, events, project, n, n_events, do_project, p, aux, t0, x0, h_in, t
                 return STEP_TOO_SMALL, t, x, k_out, h, nfev, nsteps, nrej, t
             hs = step_to_take(t, h, t_end, min_step)
             if method == 2:  # classical RK4
-                K[0, :] = f
+                for j in range(n):
+                    K[0, j] = f[j]
                 for j in range(n):
                     tmp[j] = x[j] + 0.5 * hs * K[0, j]
                 rhs(t + 0.5 * hs, tmp, p, K[1])
@@ -229,13 +250,15 @@ def solve(rhs, events, project, n, n_events, do_project, p, aux, t0, x0, h_in, t
                 rhs(t + hs, x_new, p, f_new)
                 nfev += 4
             else:  # DOP853 step
-                K[0, :] = f
+                for j in range(n):
+                    K[0, j] = f[j]
                 for s in range(1, 12):
                     stage(K, s, A, x, hs, tmp)
                     rhs(t + C[s] * hs, tmp, p, K[s])
                 stage(K, 12, A, x, hs, x_new)  # A[12, :12] = B
                 rhs(t + hs, x_new, p, f_new)
-                K[12, :] = f_new
+                for j in range(n):
+                    K[12, j] = f_new[j]
                 nfev += 12
             finite = True
             for j in range(n):
@@ -275,11 +298,13 @@ def solve(rhs, events, project, n, n_events, do_project, p, aux, t0, x0, h_in, t
             nfev += 3
             dense_coeffs(K, D, x, x_new, f_new, hs, Fd)
         if crossed:
-            Fd_out[:, :] = Fd
-            W_out[0, :] = x
-            W_out[1, :] = f
-            W_out[2, :] = x_new
-            W_out[3, :] = f_new
+            for j in range(n):
+                for r in range(7):
+                    Fd_out[r, j] = Fd[r, j]
+                W_out[0, j] = x[j]
+                W_out[1, j] = f[j]
+                W_out[2, j] = x_new[j]
+                W_out[3, j] = f_new[j]
             W_out[4, 0] = hs
             return EVENT, t_new, x_new.copy(), k_out, h, nfev, nsteps, nrej, t
         # samples inside (t, t_new]
@@ -288,15 +313,18 @@ def solve(rhs, events, project, n, n_events, do_project, p, aux, t0, x0, h_in, t
             if method == 2:
                 hermite_eval(x, f, x_new, f_new, hs, theta, tmp)
             else:
-                dense_point(Fd, x, theta, tmp)
-            Y_out[k_out, :] = tmp
+                dense_point_inline(Fd, x, theta, tmp)
+            for j in range(n):
+                Y_out[k_out, j] = tmp[j]
             k_out += 1
         if do_project:
             project(x_new, p)
         t = t_new
-        x[:] = x_new
-        f[:] = f_new
-        g_old[:] = g_new
+        for j in range(n):
+            x[j] = x_new[j]
+            f[j] = f_new[j]
+        for i in range(n_events):
+            g_old[i] = g_new[i]
         if not fixed:
             h = h_next
     return DONE, t, x, k_out, h, nfev, nsteps, nrej, t

@@ -52,7 +52,8 @@ def solve(p, t0, x0, h_in, t_end, t_out, Y_out, k_out, method, rtol, atol, max_s
     # samples at exactly t0
     while k_out < t_out.shape[0] and t_out[k_out] <= t0:
         if t_out[k_out] == t0:
-            Y_out[k_out, :] = x0
+            for j in range(N_STATE):  # a loop, not a slice assignment (see dop853_loop: compile time)
+                Y_out[k_out, j] = x0[j]
         k_out += 1
     return _solve(rhs, _events, _no_projection, N_STATE, N_EVENTS, False, p, fall, t0, x0, h_in, t_end, t_out,
                        Y_out, k_out, method, rtol, atol, max_step, Fd_out, W_out, A, C, E3, E5, D)

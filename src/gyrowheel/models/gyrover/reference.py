@@ -42,14 +42,15 @@ class KaneStepper:
         self._stats = {"nfev": 0, "steps": 0, "rejected": 0}
         self.Fd = np.empty((7, N_STATE))
         self.W = np.empty((5, N_STATE))
+        self._coeffs = integ.COEFFS
         # compile (or load from the numba cache) before the timed run
         self._solve(np.array([0.0, 1e-6]), 1e-6, self.x.copy(), 0.0, 0)
 
     def _solve(self, t_out, t_stop, x, t, m):
         s = self.settings
-        Y = np.full((t_out.shape[0], N_STATE), np.nan)
+        Y = np.empty((t_out.shape[0], N_STATE))  # rows 0..k-1 written (k returned); the rest unused
         r = integ.solve(self.p, t, x, self.h_next if m == self.m else 0.0, t_stop, t_out, Y, 0, m,
-                        s["rtol"], s["atol"], s["max_step"], self.fall, self.Fd, self.W, *integ.COEFFS)
+                        s["rtol"], s["atol"], s["max_step"], self.fall, self.Fd, self.W, *self._coeffs)
         return r, Y
 
     def row(self, t: float, x8: np.ndarray) -> np.ndarray:
@@ -58,7 +59,11 @@ class KaneStepper:
 
     def rows(self, t: np.ndarray, Y: np.ndarray) -> np.ndarray:
         """Rows for many times at once."""
-        return np.column_stack([Y[:, :5], q7_at(t, self.p), Y[:, 5:]])
+        X = np.empty((Y.shape[0], N_STATE + 1))
+        X[:, :5] = Y[:, :5]
+        X[:, 5] = q7_at(t, self.p)
+        X[:, 6:] = Y[:, 5:]
+        return X
 
     def start(self) -> Segment:
         return Segment(t=np.array([0.0]), x=self.row(0.0, self.x)[None, :])
@@ -71,17 +76,17 @@ class KaneStepper:
         st["steps"] += int(nsteps)
         st["rejected"] += int(nrej)
         self.h_next = hh
-        rows_t = list(t_out[:k])
-        rows_x = [self.rows(t_out[:k], Y[:k])] if k else []
+        k = int(k)
         dense = span = failure = None
+        extra_t, extra_x = [], []  # rows after the samples (the step's ends at a stop, the end state)
         if status == integ.EVENT:
             W, Fd, m, p = self.W.copy(), self.Fd.copy(), self.m, self.p
             hs = float(W[4, 0])
-            if not rows_t or rows_t[-1] < t_old:
-                rows_t.append(t_old)
-                rows_x.append(self.row(t_old, W[0])[None, :])
-            rows_t.append(t)
-            rows_x.append(self.row(t, x)[None, :])
+            if not k or t_out[k - 1] < t_old:
+                extra_t.append(t_old)
+                extra_x.append(self.row(t_old, W[0]))
+            extra_t.append(t)
+            extra_x.append(self.row(t, x))
 
             def on_step(tt, W=W, Fd=Fd, t_old=t_old, hs=hs):
                 out = np.empty(N_STATE)
@@ -92,15 +97,21 @@ class KaneStepper:
         elif status in (integ.STEP_TOO_SMALL, integ.NOT_FINITE):
             what = "step size underflow" if status == integ.STEP_TOO_SMALL else "non-finite state"
             failure = ("domain", f"the integration stopped: {what}")
-            if not rows_t or rows_t[-1] < t:
-                rows_t.append(t)
-                rows_x.append(self.row(t, x)[None, :])
-        elif not rows_t or rows_t[-1] < t_target:
-            rows_t.append(t)
-            rows_x.append(self.row(t, x)[None, :])
+            if not k or t_out[k - 1] < t:
+                extra_t.append(t)
+                extra_x.append(self.row(t, x))
+        elif not k or t_out[k - 1] < t_target:
+            extra_t.append(t)
+            extra_x.append(self.row(t, x))
         self.t, self.x = float(t), np.asarray(x, dtype=float).copy()
-        X = np.vstack(rows_x) if rows_x else np.zeros((0, 9))
-        return Segment(t=np.array(rows_t), x=X, dense=dense, dense_span=span, failure=failure)
+        X = np.empty((k + len(extra_t), N_STATE + 1))
+        X[:k] = self.rows(t_out[:k], Y[:k])
+        for i, r in enumerate(extra_x):
+            X[k + i] = r
+        T = np.empty(k + len(extra_t))
+        T[:k] = t_out[:k]
+        T[k:] = extra_t
+        return Segment(t=T, x=X, dense=dense, dense_span=span, failure=failure)
 
     def set_inputs(self, t: float, T1eq: float, T2: float) -> None:
         hold_inputs(self.p, t, inputs_at(t, self.p)[0], T1eq, T2)
