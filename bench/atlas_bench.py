@@ -1,7 +1,8 @@
 """The operating-space atlas: sweep throughput on Dask, the conditioning probe, the two atlases.
 
     .venv/bin/python bench/atlas_bench.py probe        # gain vs probe size -> atlas_probe.csv/json
-    .venv/bin/python bench/atlas_bench.py throughput [--points N]   # 0 / 1 / 2 workers -> atlas_throughput.csv/json
+    .venv/bin/python bench/atlas_bench.py throughput [--sizes 100,1000,10000] [--repeats 1]
+        # the whole `gyrowheel sweep` command, 2 / 1 / 0 workers -> atlas_throughput.csv/json
     .venv/bin/python bench/atlas_bench.py atlas [--n 6]  # robot (u3 x Omega), disk (u3 x lean), every engine
     .venv/bin/python bench/atlas_bench.py all
 
@@ -18,6 +19,7 @@ import csv
 import json
 import math
 import os
+import resource
 import sys
 import time
 from pathlib import Path
@@ -83,63 +85,123 @@ def bench_probe() -> None:
 
 # ---------------------------------------------------------------- throughput
 
-def _kane_tasks(points: int, duration: float) -> list[dict]:
+def _grid(points: int) -> list[str]:
+    """u3 x Omega of about ``points`` points (n x m, n = round(sqrt(points)))."""
     n = max(1, round(math.sqrt(points)))
     m = max(1, math.ceil(points / n))
-    axes = [("initial.u3", [5.0 + 15.0 * i / max(1, n - 1) for i in range(n)]),
-            ("initial.Omega", [500.0 + 1000.0 * j / max(1, m - 1) for j in range(m)])]
+    return [f"initial.u3=5:20:{n}", f"initial.Omega=500:1500:{m}"]
+
+
+def _kane_tasks(points: int, duration: float) -> list[dict]:
+    axes = [sweep.parse_grid(g) for g in _grid(points)]
     tasks, _ = sweep.sweep_tasks(scenarios.load("paper_robot"), axes, ["kane"], duration=duration)
     return tasks[:points]
 
 
-def bench_throughput(points: int, duration: float, worker_counts=(0, 1, 2)) -> None:
-    """The same kane sweep in this process, on 1 and on 2 local workers: wall, start-up, and the
-    time inside the tasks (simulations and metrics) against the wall."""
-    tasks = _kane_tasks(points, duration)
-    rows = []
-    for w in worker_counts:
-        load0 = _load()
-        t0 = time.perf_counter()
-        start = None
-        if w == 0:
-            got = cluster.run_tasks(sweep.point_task, tasks, out_csv=None, key=sweep.TASK_KEY, workers=0, quiet=True)
-        else:
-            from distributed import Client, LocalCluster
+def _command(points: int, duration: float, workers: int, out: Path, plots: bool) -> list[str]:
+    exe = Path(sys.executable).parent / "gyrowheel"
+    cmd = [str(exe), "sweep", "--scenario", "paper_robot", "--engines", "kane", "--duration", f"{duration:g}",
+           "--workers", str(workers), "--out", str(out)]
+    for g in _grid(points):
+        cmd += ["--grid", g]
+    return cmd + ([] if plots else ["--no-plots"])
 
-            lc = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, host="127.0.0.1",
-                              dashboard_address=None, silence_logs=40)
-            addr = lc.scheduler_address
-            with Client(addr) as c:  # warm the workers (imports, numba caches) as a real sweep's first batch would
-                c.run(_warm)
-            start = time.perf_counter() - t0
-            t1 = time.perf_counter()
-            got = cluster.run_tasks(sweep.point_task, tasks, out_csv=None, key=sweep.TASK_KEY, scheduler=addr,
-                                    quiet=True)
-            run_wall = time.perf_counter() - t1
-            lc.close()
+
+def whole_command(points: int, duration: float, workers: int, plots: bool = True, before: str | None = None) -> dict:
+    """One ``gyrowheel sweep`` of the kane atlas, as a user runs it (a fresh process: imports,
+    task building, the cluster's start and warm-up, the runs, the rows, the heatmaps, the
+    cluster's close), into a fresh folder: its whole wall, the sweep's own (sweep.json wall_s),
+    the machine's load average before and after. ``before``: a copy of the source tree (its
+    ``src``) to run instead, through PYTHONPATH (the code before a change, beside it)."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="atlas_bench_") as td:
+        out = Path(td) / "sw"
+        cmd = _command(points, duration, workers, out, plots)
+        load0 = _load()
+        ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        env = dict(os.environ)
+        if before:
+            env["PYTHONPATH"] = str(Path(before) / "src")
+        r = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=td)
         wall = time.perf_counter() - t0
-        if w == 0:
-            run_wall = wall
-        inside = sum(r["task_wall_s"] for r in got)
-        sims = sum(r["sim_wall_s"] + r["ref_wall_s"] for r in got)
-        slots = max(1, w)
-        rows.append({"workers": w, "points": len(tasks), "duration_s": duration, "wall_s": wall,
-                     "startup_s": start or 0.0, "run_wall_s": run_wall, "points_per_s": len(tasks) / run_wall,
-                     "task_s_sum": inside, "sim_s_sum": sims,
-                     "overhead_vs_tasks": 1 - inside / (run_wall * slots),
-                     "overhead_vs_sims": 1 - sims / (run_wall * slots),
-                     "projected_10000_points_s": 10000 / (len(tasks) / run_wall) + (start or 0.0),
-                     "ok": sum(1 for r in got if r["status"] == "ok"), **{f"before_{k}": v for k, v in load0.items()},
-                     **{f"after_{k}": v for k, v in _load().items()}})
-        print(json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in rows[-1].items()}), flush=True)
-    by = {r["workers"]: r for r in rows}
-    speedup = by[2]["points_per_s"] / by[1]["points_per_s"] if 1 in by and 2 in by else math.nan
-    _write("atlas_throughput", rows, {"what": "kane sweep throughput, 0 (in process) / 1 / 2 local workers",
-                                      "speedup_1_to_2": speedup, "load_end": _load(),
-                                      "simulate_breakdown": simulate_breakdown(),
-                                      "goals": {"speedup_1_to_2": ">= 1.8", "10000_points_s": "< 120",
-                                                "overhead": "< 10 %"}})
-    print(f"speed-up 1 -> 2 workers: {speedup:.2f}x", flush=True)
+        ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        load1 = _load()
+        if r.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)}: exit {r.returncode}: {r.stderr[-2000:]}")
+        doc = json.loads((out / "sweep.json").read_text())
+        rows = cluster.read_rows(out / "sweep.csv")
+        n = len(rows)
+        inside = sum(x.get("task_wall_s") or 0.0 for x in rows)
+    return {"variant": "before" if before else "after", "points": n, "workers": workers, "duration_s": duration,
+            "plots": plots, "wall_s": wall,
+            # CPU of the command and its worker processes (user + system): less sensitive to the
+            # machine's other load than the wall; on an idle 2-core machine the wall is about
+            # cpu_s / 2 for 2 workers where the start-up is short against the run
+            "cpu_s": (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime),
+            "sweep_wall_s": doc.get("wall_s"), "outside_sweep_s": wall - (doc.get("wall_s") or 0.0),
+            "ms_per_point": 1000 * wall / n, "task_s_sum": inside,
+            "ok": sum(1 for x in rows if x.get("status") == "ok"),
+            **{f"before_{k}": v for k, v in load0.items()}, **{f"after_{k}": v for k, v in load1.items()}}
+
+
+def bench_throughput(sizes=(100, 1000, 10000), duration: float = 3.0, worker_counts=(2, 1, 0),
+                     repeats: int = 1, name: str = "atlas_throughput", before: str | None = None,
+                     before_sizes=()) -> None:
+    """The whole ``gyrowheel sweep`` command (kane atlas, paper robot, 3 s a point, with the
+    conditioning columns and the heatmaps) at each size on 2 workers, 1 worker and in this
+    process (``--workers 0``), the worker counts interleaved within each repeat, each size's
+    repeats interleaved with the others' where there are several; the machine's load average
+    around every command (this 2-CPU VM is shared: a ratio is only as good as the quiet)."""
+    rows = []
+    for rep in range(repeats):
+        for n in sizes:
+            for w in worker_counts:
+                for b in ([before, None] if before and n in before_sizes else [None]):
+                    r = dict(whole_command(n, duration, w, before=b), repeat=rep)
+                    rows.append(r)
+                    print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in r.items()}),
+                          flush=True)
+                    _summarise_write(rows, name, sizes, duration)
+    print(json.dumps(_summary(rows), indent=1), flush=True)
+
+
+def _summary(rows: list[dict]) -> dict:
+    out = {}
+    for variant in ("after", "before"):
+        out.update(_summary_of([r for r in rows if r.get("variant", "after") == variant],
+                               "" if variant == "after" else "before_"))
+    return out
+
+
+def _summary_of(rows: list[dict], tag: str) -> dict:
+    out = {}
+    for n in sorted({r["points"] for r in rows}):
+        best = {}
+        for w in sorted({r["workers"] for r in rows}):
+            ws = [r["wall_s"] for r in rows if r["points"] == n and r["workers"] == w]
+            if ws:
+                best[w] = min(ws)
+        s = {f"min_wall_s_workers_{w}": v for w, v in best.items()}
+        if 1 in best and 2 in best:
+            s["speedup_1_to_2"] = best[1] / best[2]
+        if 0 in best and 1 in best:
+            s["one_worker_over_in_process"] = best[1] / best[0]
+        if 0 in best and 2 in best:
+            s["speedup_in_process_to_2"] = best[0] / best[2]
+        out[f"{tag}{n}"] = s
+    return out
+
+
+def _summarise_write(rows, name, sizes, duration) -> None:
+    _write(name, rows, {"what": "the whole `gyrowheel sweep` command of a kane atlas (paper robot, u3 x Omega, "
+                                f"{duration:g} s a point, conditioning columns, heatmaps): 2 workers, 1 worker, "
+                                "in process (--workers 0)", "sizes": list(sizes), "summary": _summary(rows),
+                        "load_end": _load(), "goals": {"10000_points_wall_s": "< 60", "speedup_1_to_2": ">= 1.8",
+                                                       "one_worker_over_in_process": "<= 1"},
+                        "command_example": _command(sizes[-1], duration, 2, Path("OUT"), True)})
 
 
 def simulate_breakdown(repeats: int = 10) -> dict:
@@ -198,7 +260,12 @@ def bench_atlas(n: int, duration: float, names, which=("robot", "disk"), workers
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("what", choices=("probe", "throughput", "atlas", "all"))
-    ap.add_argument("--points", type=int, default=200, help="throughput: kane grid points (default 200)")
+    ap.add_argument("--sizes", default="100,1000,10000", help="throughput: kane grid points (default 100,1000,10000)")
+    ap.add_argument("--workers", default="2,1,0", help="throughput: worker counts, interleaved (default 2,1,0)")
+    ap.add_argument("--repeats", type=int, default=1, help="throughput: rounds (default 1)")
+    ap.add_argument("--name", default="atlas_throughput", help="throughput: results name (default atlas_throughput)")
+    ap.add_argument("--before", help="throughput: a copy of the tree before a change (DIR/src), run beside this one")
+    ap.add_argument("--before-sizes", default="100,1000", help="throughput: the sizes --before runs at")
     ap.add_argument("--duration", type=float, default=3.0, help="simulated s per point (default 3)")
     ap.add_argument("--n", type=int, default=6, help="atlas: values per axis (default 6)")
     ap.add_argument("--engines", default=",".join(ALL_ENGINES), help="atlas engines")
@@ -207,7 +274,9 @@ def main(argv=None) -> int:
     if a.what in ("probe", "all"):
         bench_probe()
     if a.what in ("throughput", "all"):
-        bench_throughput(a.points, a.duration)
+        bench_throughput(tuple(int(x) for x in a.sizes.split(",")), a.duration,
+                         tuple(int(x) for x in a.workers.split(",")), a.repeats, a.name, a.before,
+                         tuple(int(x) for x in a.before_sizes.split(",")) if a.before else ())
     if a.what in ("atlas", "all"):
         bench_atlas(a.n, a.duration, a.engines.split(","), tuple(a.which.split(",")))
     return 0

@@ -174,8 +174,11 @@ def test_two_worker_local_cluster_gives_the_numbers_of_one_process(tmp_path):
     assert len(tasks) == 2 * (1 + 1 + 2)
     one = cluster.run_tasks(sweep.point_task, tasks, out_csv=tmp_path / "one.csv", key=sweep.TASK_KEY,
                             workers=0, quiet=True)
+    # overlap off: every task on the workers (with it, this process may run them all while the
+    # workers start); the workers warmed up as a sweep's are
     two = cluster.run_tasks(sweep.point_task, tasks[::-1], out_csv=tmp_path / "two.csv", key=sweep.TASK_KEY,
-                            workers=2, batch=1, quiet=True)
+                            workers=2, batch=1, quiet=True, overlap=False,
+                            warm=sweep.Warm(sweep.warm_tasks(sc, ["kane", "mujoco", "pybullet"])))
     assert len(one) == len(two) == len(tasks)
     assert all(r["status"] == "ok" for r in one + two)
     def ident(r):
@@ -188,6 +191,67 @@ def test_two_worker_local_cluster_gives_the_numbers_of_one_process(tmp_path):
         assert not diff, f"{r['engine']} {r['settings']}: {diff}"
     # something was compared: the contact engines differ from the reference, and not by round-off
     assert all(r["err_q2_max"] > 1e-7 for r in one if r["engine"] in ("mujoco", "pybullet"))
+
+
+def _non_time(rows: list[dict]) -> dict:
+    """{task identity: the row without its measured times}."""
+    return {json.dumps([r["point"], r["engine"], r["settings"]]): {k: v for k, v in r.items() if k not in TIME_COLUMNS}
+            for r in rows}
+
+
+def _assert_same_rows(one: list[dict], other: list[dict]) -> None:
+    a, b = _non_time(one), _non_time(other)
+    assert a.keys() == b.keys()
+    for k, r in a.items():
+        diff = [c for c in set(r) | set(b[k]) if not _same(r.get(c), b[k].get(c))]
+        assert not diff, f"{k}: {[(c, r.get(c), b[k].get(c)) for c in diff]}"
+
+
+def test_batched_sweep_rows_are_the_one_by_one_rows(tmp_path, monkeypatch):
+    """The batched, overlapped path of a sweep (the local cluster started before the tasks are
+    built, warmed workers, batches of several points, this process running tasks while the
+    workers start) writes the rows that one task at a time in this process writes: every
+    column but the measured times identical, bit for bit (the same code computes them from the
+    same inputs: no tolerance is needed, and none is allowed), in sweep.csv as in the rows
+    returned. A resume of the batched sweep runs nothing."""
+    sc = scenarios.load("paper_robot")
+    axes = [sweep.parse_grid("initial.u3=6:18:4"), sweep.parse_grid("initial.Omega=800,1400")]
+    monkeypatch.setattr(sweep, "EARLY_START_POINTS", 1)  # the early start, at this small grid
+    one = sweep.run_sweep(sc, axes, ["kane"], tmp_path / "one", duration=0.4, workers=0, batch=1, quiet=True)
+    two = sweep.run_sweep(sc, axes, ["kane"], tmp_path / "two", duration=0.4, workers=2, batch=3, quiet=True)
+    assert len(one["rows"]) == len(two["rows"]) == 8 and {r["status"] for r in two["rows"]} == {"ok"}
+    _assert_same_rows(one["rows"], two["rows"])
+    _assert_same_rows(cluster.read_rows(tmp_path / "one" / "sweep.csv"), cluster.read_rows(tmp_path / "two" / "sweep.csv"))
+    before = (tmp_path / "two" / "sweep.csv").read_text()
+    again = sweep.run_sweep(sc, axes, ["kane"], tmp_path / "two", duration=0.4, workers=2, quiet=True)
+    assert (tmp_path / "two" / "sweep.csv").read_text() == before and len(again["rows"]) == 8
+
+
+def test_all_on_the_workers_with_batches_gives_the_one_by_one_rows(tmp_path):
+    """Batches of several points on warmed workers, none in this process (overlap off): the
+    same rows as one by one in this process (the reference shared by the engines of a point
+    within a batch, the kane engine's own row against it)."""
+    sc = scenarios.load("paper_robot")
+    axes = [sweep.parse_grid("initial.u3=5:20:5")]
+    tasks, _ = sweep.sweep_tasks(sc, axes, ["kane"], settings={"kane": {}}, duration=0.5)
+    tasks += sweep.sweep_tasks(sc, axes, ["kane"], settings={"kane": {"rtol": "1e-8"}}, duration=0.5)[0]
+    one = cluster.run_tasks(sweep.point_task, tasks, out_csv=tmp_path / "one.csv", key=sweep.TASK_KEY, workers=0,
+                            batch=1, quiet=True)
+    two = cluster.run_tasks(sweep.point_task, tasks, out_csv=tmp_path / "two.csv", key=sweep.TASK_KEY, workers=2,
+                            batch=4, quiet=True, overlap=False, warm=sweep.Warm(sweep.warm_tasks(sc, ["kane"])))
+    assert len(one) == len(two) == 10
+    _assert_same_rows(one, two)
+
+
+def test_one_worker_runs_in_this_process(tmp_path, capsys):
+    """--workers 1 on the local cluster: this process runs the tasks (one compute process either
+    way; a cluster of one adds only its start-up), the same rows as --workers 0."""
+    sc = scenarios.load("paper_robot")
+    tasks, _ = sweep.sweep_tasks(sc, [sweep.parse_grid("initial.u3=10,15")], ["kane"], duration=0.3)
+    a = cluster.run_tasks(sweep.point_task, tasks, out_csv=None, key=sweep.TASK_KEY, workers=1)
+    assert "in this process" in capsys.readouterr().err
+    b = cluster.run_tasks(sweep.point_task, tasks, out_csv=None, key=sweep.TASK_KEY, workers=0, quiet=True)
+    _assert_same_rows(a, b)
 
 
 # ---------------------------------------------------------------- an existing Dask cluster

@@ -46,7 +46,7 @@ def cmd_sweep(args) -> int:
     if args.workers is not None and args.scheduler is not None:
         raise CLIError("--workers: the workers of --scheduler are that cluster's; give one or the other")
     try:
-        res = run_sweep(sc, axes, names, args.out, settings=sets, duration=args.duration, sample=args.sample,
+        res = run_sweep(sc, axes, names, args.out, settings=sets, close_later=True, duration=args.duration, sample=args.sample,
                         force=args.force, max_wall_s=args.max_wall, max_steps=args.max_steps, parents=args.parents,
                         warn=lambda m: print(f"gyrowheel: warning: {m}", file=sys.stderr),
                         probe_rad=args.probe, scheduler=scheduler, workers=args.workers,
@@ -76,6 +76,9 @@ def cmd_sweep(args) -> int:
         pngs = heatmaps(Path(args.out) / "sweep.csv", Path(args.out) / "plots")
         if pngs:
             print(f"heatmaps: {len(pngs)} in {args.out}/plots/")
+    from ..harness.cluster import wait_closed
+
+    wait_closed()  # the local cluster, closing while the heatmaps were drawn
     return 0
 
 

@@ -4,7 +4,14 @@
 ``gyrowheel modes``). By default it starts an embedded local cluster on 127.0.0.1, one worker
 process per core, one thread each, and closes it afterwards; ``scheduler="tcp://HOST:PORT"``
 runs the same tasks on an existing Dask cluster instead (its workers must import the same
-gyrowheel); ``workers=0`` runs them in this process, without Dask.
+gyrowheel); ``workers=0`` runs them in this process, without Dask, and so does ``workers=1`` (a
+local cluster of one worker process would compute the same on one core, after its start-up).
+
+- **Start-up** (the local cluster): the workers start in a background thread (:class:`LocalStart`)
+  with Dask's profiler and GIL monitor off; each loads what the tasks need once (``warm``, a
+  :class:`.cluster_warm.WarmPlugin`: numba caches, engine imports) before its first batch; with
+  ``overlap`` (the sweep's) this process runs tasks itself meanwhile, one at a time, and hands
+  the rest to the workers once they are up.
 
 - **Batches**: consecutive tasks go to a worker together (a batch is one Dask task), so that the
   scheduler's cost per task (about a millisecond) stays small against the runs.
@@ -25,6 +32,7 @@ rows returned are always the parsed CSV form, so a first run and a rerun return 
 
 from __future__ import annotations
 
+import atexit
 import csv
 import io
 import json
@@ -39,7 +47,8 @@ from pathlib import Path
 
 from ..output import check_target, write_file
 
-__all__ = ["run_tasks", "TaskError", "read_rows", "default_workers", "auto_batch", "EtaBar"]
+__all__ = ["run_tasks", "TaskError", "read_rows", "default_workers", "auto_batch", "EtaBar", "LocalStart",
+           "wait_closed"]
 
 MAX_BATCH = 64  # tasks per Dask task at most (load balance and progress granularity)
 BATCHES_PER_WORKER = 8  # aim for at least this many batches per worker (load balance)
@@ -173,7 +182,7 @@ def _value(s: str):
             return json.loads(s)
         except ValueError:
             return s
-    if _INT.fullmatch(s):
+    if "." not in s and _INT.fullmatch(s):  # (a cell with a point is never an integer: no regex)
         return int(s)
     try:
         return float(s)
@@ -382,7 +391,8 @@ def _normalise_key(key) -> tuple:
 
 
 def run_tasks(fn, tasks, *, out_csv, key, scheduler=None, workers=None, quiet=False,
-              batch: int | None = None, label: str = "tasks") -> list[dict]:
+              batch: int | None = None, label: str = "tasks", start: "LocalStart | None" = None,
+              warm=None, overlap: bool = False, close_later: bool = False) -> list[dict]:
     """Run ``fn(task) -> [row, ...]`` for every task not yet in ``out_csv``; return every row.
 
     ``key``: the task field (or tuple of fields) that identifies a task; each row gets the key
@@ -390,8 +400,16 @@ def run_tasks(fn, tasks, *, out_csv, key, scheduler=None, workers=None, quiet=Fa
     nothing is written and every task runs). ``scheduler``: ``tcp://HOST:PORT`` of a running
     Dask scheduler (default: an embedded local cluster of ``workers`` processes, default one per
     core; ``workers=0``: in this process). ``batch``: tasks per Dask task (default
-    :func:`auto_batch`). Returns the rows of ``tasks``, old and new, in task order, as parsed
-    from the CSV form.
+    :func:`auto_batch`). ``warm``: a picklable callable run once in every worker before its
+    first batch (a :class:`WarmPlugin` on the local cluster, ``Client.run`` on ``scheduler``'s
+    workers): what every task would otherwise pay on a fresh worker (numba caches, imports).
+    ``start``: a :class:`LocalStart` already under way (the caller built its tasks meanwhile; it is
+    closed here). ``overlap``: on the local cluster, this process runs tasks itself, one at a
+    time, until the workers are up (a small sweep may finish before they are; the sweep's tasks
+    take milliseconds to seconds, so the hand-over waits at most one of them). ``close_later``:
+    the local cluster of a run that finished closes in the background (:func:`wait_closed`
+    joins it; so does the interpreter's exit). Returns the rows
+    of ``tasks``, old and new, in task order, as parsed from the CSV form.
     """
     key = _normalise_key(key)
     tasks = list(tasks)
@@ -445,9 +463,13 @@ def run_tasks(fn, tasks, *, out_csv, key, scheduler=None, workers=None, quiet=Fa
 
     if todo:
         _execute(fn, tasks, todo, take, scheduler=scheduler, workers=workers, quiet=quiet, batch=batch,
-                 label=label, already=len(tasks) - len(todo))
-    elif not quiet:
-        print(f"{label}: all {len(tasks)} already in {path}; nothing to run", file=sys.stderr, flush=True)
+                 label=label, already=len(tasks) - len(todo), start=start, warm=warm, overlap=overlap,
+                 close_later=close_later)
+    else:
+        if start is not None:
+            start.close(wait=not close_later)
+        if not quiet:
+            print(f"{label}: all {len(tasks)} already in {path}; nothing to run", file=sys.stderr, flush=True)
 
     out = []
     for i, k in enumerate(task_keys):
@@ -460,12 +482,16 @@ def run_tasks(fn, tasks, *, out_csv, key, scheduler=None, workers=None, quiet=Fa
     return out
 
 
-def _execute(fn, tasks, todo, take, *, scheduler, workers, quiet, batch, label, already) -> None:
-    if workers == 0 and scheduler is None:
+def _execute(fn, tasks, todo, take, *, scheduler, workers, quiet, batch, label, already, start=None, warm=None,
+             overlap=False, close_later=False) -> None:
+    if scheduler is None and start is None and (workers == 0 or (workers or default_workers()) == 1):
+        # a local cluster of one worker would only add its start-up and the transfers to this
+        # process's own run of the same tasks (one compute process either way)
         bs = batch or 1
         bar = EtaBar(label, len(todo), enabled=not quiet)
         if not quiet:
-            print(f"{label}: {len(todo)} to run ({already} done already), in this process", file=sys.stderr, flush=True)
+            print(f"{label}: {len(todo)} to run ({already} done already), in this process"
+                  + (" (one worker: this process is it)" if workers != 0 else ""), file=sys.stderr, flush=True)
         done = 0
         try:
             for j in range(0, len(todo), bs):
@@ -477,56 +503,178 @@ def _execute(fn, tasks, todo, take, *, scheduler, workers, quiet, batch, label, 
             bar.close()
         return
 
-    from distributed import Client, LocalCluster
-
-    cluster = None
+    own = None
     if scheduler is None:
-        n = workers or default_workers()
-        with warnings.catch_warnings():
-            # the scheduler's HTTP endpoint (health, metrics; the dashboard is off) takes another
-            # free port on 127.0.0.1 when 8787 is taken, and says so
-            warnings.filterwarnings("ignore", message=r"Port \d+ is already in use", category=UserWarning)
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None, worker_dashboard_address=None, silence_logs=40)
-        client = Client(cluster)
-        where = f"a local cluster of {n} worker process(es)"
-    else:
-        client = connect(scheduler)
-        n = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
-        where = f"{scheduler} ({n} worker thread(s))"
+        own = start if start is not None else LocalStart(workers or default_workers(), warm=warm)
+        n = own.n
+    bar = None
     futures = []
+    client = None
+    finished = False
     try:
+        todo = list(todo)
+        done = 0
+        if own is not None and overlap and not own.ready.is_set():
+            # while the local cluster starts (worker processes, imports, the warm-up) this
+            # process runs tasks itself, one at a time, until the workers are up
+            if not quiet:
+                print(f"{label}: {len(todo)} to run ({already} done already); this process runs them while "
+                      f"the local cluster of {n} worker process(es) starts", file=sys.stderr, flush=True)
+            bar = EtaBar(label, len(todo), enabled=not quiet)
+            while todo and not own.ready.is_set():
+                i = todo.pop(0)
+                for j, ok, payload in _run_batch(fn, [(i, tasks[i])]):
+                    take(j, ok, payload)
+                done += 1
+                bar(done)
+            if not todo:
+                finished = True
+                return
+        if own is not None:
+            client = own.get()
+            where = f"a local cluster of {n} worker process(es)"
+        else:
+            client = connect(scheduler)
+            n = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
+            where = f"{scheduler} ({n} worker thread(s))"
+            if warm is not None:  # the workers there load what the tasks need once, before the first batch
+                try:
+                    from .cluster_warm import warm_call
+
+                    client.run(warm_call, warm)
+                except Exception:  # noqa: BLE001 - a warm-up that fails costs only its time: the tasks say why
+                    pass
         bs = batch or auto_batch(len(todo), n)
         chunks = [todo[j:j + bs] for j in range(0, len(todo), bs)]
         if not quiet:
-            print(f"{label}: {len(todo)} to run ({already} done already), {len(chunks)} batch(es) of up to "
+            print(f"{label}: {len(todo)} to run ({already + done} done already), {len(chunks)} batch(es) of up to "
                   f"{bs} on {where}", file=sys.stderr, flush=True)
-        bar = EtaBar(label, len(todo), enabled=not quiet)
+        if bar is None:
+            bar = EtaBar(label, len(todo), enabled=not quiet)
+        else:
+            bar.total = done + len(todo)
         futures = [client.submit(_run_batch, fn, [(i, tasks[i]) for i in ch], pure=False) for ch in chunks]
         chunk_of = {f.key: ch for f, ch in zip(futures, chunks)}
-        done = 0
-        try:
-            for fut in results(client, futures):
-                try:
-                    res = fut.result()
-                except Exception as e:  # the batch itself was lost (KilledWorker after the retries)
-                    msg = traceback.format_exception_only(type(e), e)[-1].strip()
-                    res = [(i, False, msg) for i in chunk_of[fut.key]]
-                for i, ok, payload in res:
-                    take(i, ok, payload)
-                    done += 1
-                bar(done)
-                fut.release()
-        finally:
-            bar.close()
+        for fut in results(client, futures):
+            try:
+                res = fut.result()
+            except Exception as e:  # the batch itself was lost (KilledWorker after the retries)
+                msg = traceback.format_exception_only(type(e), e)[-1].strip()
+                res = [(i, False, msg) for i in chunk_of[fut.key]]
+            for i, ok, payload in res:
+                take(i, ok, payload)
+                done += 1
+            bar(done)
+            fut.release()
+        finished = True
     except KeyboardInterrupt:
         for f in futures:
             f.cancel()
         raise
     finally:
+        if bar is not None:
+            bar.close()
         try:
-            client.close(timeout=10)
+            if client is not None and own is None:
+                client.close(timeout=10)
         finally:
-            if cluster is not None:
-                cluster.close(timeout=10)
+            if own is not None:
+                own.close(wait=not (close_later and finished))
 
+
+# ---------------------------------------------------------------- the embedded local cluster
+
+# Dask's own instruments in the worker processes of the embedded cluster, off: the statistical
+# profiler samples the task thread's stack every 10 ms and the GIL monitor every 1 ms, both
+# taking the GIL from the task (a few per cent of a compute-bound sweep)
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                       "distributed.admin.system-monitor.gil.enabled": False}
+
+
+class LocalStart:
+    """The embedded local cluster, started in a background thread (so that the caller can build
+    its tasks, or run some, meanwhile): ``ready`` is set once the workers are up and warm;
+    :meth:`get` waits for it and returns the Client (or raises what the start raised);
+    :meth:`close` closes both (waiting for a start still under way)."""
+
+    def __init__(self, n: int, warm=None):
+        import threading
+
+        # imported here, in the caller's thread: an import in the start thread racing this
+        # thread's first task (numba loading its caches, engines imported) stalled both (39 s once)
+        import distributed  # noqa: F401
+        import distributed.deploy.local  # noqa: F401
+
+        from . import cluster_warm  # noqa: F401
+
+        self.n = int(n)
+        self.warm = warm
+        self.ready = threading.Event()
+        self.client = self.cluster = self.error = None
+        self._closed = False
+        self._thread = threading.Thread(target=self._start, name="gyrowheel-local-cluster", daemon=True)
+        self._thread.start()
+
+    def _start(self) -> None:
+        try:
+            import dask
+            from distributed import Client, LocalCluster
+
+            with warnings.catch_warnings(), dask.config.set(LOCAL_WORKER_CONFIG):
+                # the scheduler's HTTP endpoint (health, metrics; the dashboard is off) takes
+                # another free port on 127.0.0.1 when 8787 is taken, and says so
+                warnings.filterwarnings("ignore", message=r"Port \d+ is already in use", category=UserWarning)
+                self.cluster = LocalCluster(n_workers=self.n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                            dashboard_address=None, worker_dashboard_address=None, silence_logs=40)
+            self.client = Client(self.cluster)
+            if self.warm is not None:
+                from .cluster_warm import WarmPlugin
+
+                self.client.register_plugin(WarmPlugin(self.warm))
+        except BaseException as e:  # noqa: BLE001 - handed to the caller's thread by get()
+            self.error = e
+        finally:
+            self.ready.set()
+
+    def get(self):
+        self._thread.join()
+        if self.error is not None:
+            raise self.error
+        return self.client
+
+    def close(self, wait: bool = True) -> None:
+        """Close the client and the cluster (waiting for a start under way); ``wait=False``:
+        in a background thread, that :func:`wait_closed` joins (the worker processes take about
+        a second to end: the caller draws its plots meanwhile)."""
+        if self._closed:
+            return
+        self._closed = True
+        if not wait:
+            import threading
+
+            th = threading.Thread(target=self._close, name="gyrowheel-local-cluster-close", daemon=True)
+            _CLOSING.append(th)
+            th.start()
+            return
+        self._close()
+
+    def _close(self) -> None:
+        self._thread.join()
+        try:
+            if self.client is not None:
+                self.client.close(timeout=10)
+        finally:
+            if self.cluster is not None:
+                self.cluster.close(timeout=10)
+
+
+_CLOSING: list = []  # the background closes of LocalStart.close(wait=False)
+
+
+def wait_closed() -> None:
+    """Wait for every local cluster closing in the background (and at exit, in any case)."""
+    while _CLOSING:
+        _CLOSING.pop().join()
+
+
+atexit.register(wait_closed)

@@ -36,14 +36,19 @@ from ..scenarios import Scenario, ScenarioError, from_dict
 from ..output import OutputDir, safe_stem
 from ..trajectory import _jsonable, write_atomic
 from . import conditioning as cond
-from .cluster import RowsError, read_rows, run_tasks
+from .cluster import LocalStart, RowsError, default_workers, read_rows, run_tasks
 
 __all__ = ["parse_grid", "set_key", "scenario_at", "sweep_tasks", "point_task", "run_sweep", "TASK_KEY",
-           "write_sweep_json", "check_horizon"]
+           "write_sweep_json", "check_horizon", "warm_tasks", "Warm"]
 
 # the fields that identify a sweep task (a rerun skips the ones already in sweep.csv)
 TASK_KEY = ("model", "scenario", "duration", "sample", "probe_rad", "point", "engine", "settings")
 MAX_POINTS = 100_000  # a grid larger than this is refused before anything runs (a 10,000-point atlas is the use)
+# a grid of at least this many points starts its local cluster before building its tasks (the
+# build, ~0.2 ms a point, then overlaps the workers' start); a smaller one first builds them, so
+# that a grid refused on a point (GridError) starts nothing
+EARLY_START_POINTS = 500
+WARM_DURATION = 0.05  # simulated s of each engine's warm-up run on a fresh worker
 
 
 class GridError(ValueError):
@@ -251,6 +256,34 @@ def point_task(task: dict) -> list[dict]:
     return [row]
 
 
+class Warm:
+    """A worker's warm-up (picklable: :class:`.cluster.WarmPlugin` sends it to every worker): the
+    base scenario's point for every engine of the sweep over WARM_DURATION, so that a fresh
+    worker loads its numba caches and imports its engines once, before its first batch. What
+    it computes is dropped (and the reference cache it filled is cleared)."""
+
+    def __init__(self, tasks: list[dict]):
+        self.tasks = tasks
+
+    def __call__(self) -> None:
+        try:
+            for t in self.tasks:
+                point_task(t)
+        finally:
+            _reference.cache_clear()
+
+
+def warm_tasks(sc: Scenario, engine_names, *, settings: dict | None = None, sample: float = 1e-3,
+               probe_rad: float = cond.DEFAULT_PROBE_RAD) -> list[dict]:
+    """The warm-up tasks: the base scenario (no grid value set) for every engine, short."""
+    try:
+        tasks, _ = sweep_tasks(sc, [], engine_names, settings=settings, duration=WARM_DURATION, sample=sample,
+                               probe_rad=probe_rad, force=True)
+    except (GridError, ScenarioError, ValueError):
+        return []
+    return tasks
+
+
 def _fmt_s(values) -> str:
     return ", ".join(f"{v:g}" for v in sorted(values))
 
@@ -298,14 +331,40 @@ def run_sweep(sc: Scenario, axes, engine_names, out_dir, *, settings: dict | Non
               scheduler: str | None = None, workers: int | None = None, batch: int | None = None,
               quiet: bool = False, command=None, name: str = "sweep", extra: dict | None = None,
               parents: bool = True, force: bool = False, max_wall_s: float | None = None, warn=None,
-              max_steps: int | None = None) -> dict:
+              max_steps: int | None = None, close_later: bool = False) -> dict:
     """Build the tasks (validating everything), run what is not yet in OUT/NAME.csv, write
     OUT/NAME.json (``extra`` joins it); returns {rows, columns, tasks, wall_s}. Through
-    gyrowheel.output.OutputDir: a second sweep into the same folder refuses while this one runs."""
+    gyrowheel.output.OutputDir: a second sweep into the same folder refuses while this one runs.
+
+    On the local cluster (``scheduler`` None, ``workers`` not 0 or 1) a grid of at least
+    EARLY_START_POINTS points starts the workers before its tasks are built, and every worker
+    warms up once (:class:`Warm`); ``close_later``: the cluster closes in the background
+    (:func:`.cluster.wait_closed`)."""
     name = safe_stem(name)
+    start = None
+    n_points = math.prod(len(v) for k, v in axes if k.partition(".")[0] not in eng.ENGINES) if axes else 1
+    if scheduler is None and workers != 0 and (workers or default_workers()) >= 2 and n_points >= EARLY_START_POINTS:
+        # the workers start (and warm up) while this process builds and validates the tasks
+        start = LocalStart(workers or default_workers(),
+                           warm=Warm(warm_tasks(sc, engine_names, settings=settings, sample=sample, probe_rad=probe_rad)))
+    try:
+        return _run_sweep(sc, axes, engine_names, out_dir, name, start, settings=settings, duration=duration,
+                          sample=sample, probe_rad=probe_rad, scheduler=scheduler, workers=workers, batch=batch,
+                          quiet=quiet, command=command, extra=extra, parents=parents, force=force,
+                          max_wall_s=max_wall_s, warn=warn, max_steps=max_steps, close_later=close_later)
+    finally:
+        if start is not None:
+            start.close()  # (run_tasks closed it already on its way; a refusal before it did not)
+
+
+def _run_sweep(sc, axes, engine_names, out_dir, name, start, *, settings, duration, sample, probe_rad, scheduler,
+               workers, batch, quiet, command, extra, parents, force, max_wall_s, warn, max_steps,
+               close_later=False) -> dict:
     tasks, cols = sweep_tasks(sc, axes, engine_names, settings=settings, duration=duration, sample=sample,
                               probe_rad=probe_rad, force=force, max_wall_s=max_wall_s, warn=warn, max_steps=max_steps)
     check_horizon(Path(out_dir) / f"{name}.csv", tasks, [k for k, _ in axes])  # before anything is written
+    warm = None if workers == 0 and scheduler is None else Warm(
+        warm_tasks(sc, engine_names, settings=settings, sample=sample, probe_rad=probe_rad))
     with OutputDir(out_dir, parents=parents) as od:
         out = od.root
         base = sc if duration is None else sc.with_duration(duration)
@@ -322,7 +381,8 @@ def run_sweep(sc: Scenario, axes, engine_names, out_dir, *, settings: dict | Non
         t0 = time.perf_counter()
         try:
             rows = run_tasks(point_task, tasks, out_csv=out / f"{name}.csv", key=TASK_KEY, scheduler=scheduler,
-                             workers=workers, quiet=quiet, batch=batch, label="sweep")
+                             workers=workers, quiet=quiet, batch=batch, label="sweep", start=start, warm=warm,
+                             overlap=True, close_later=close_later)
         except BaseException:
             if not had_rows and not (out / f"{name}.csv").exists():  # nothing ran (no cluster, say)
                 od.abandon()  # leave nothing behind
