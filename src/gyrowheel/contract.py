@@ -122,7 +122,8 @@ class EngineSpec:
     # the contract's read-back compares to that precision's rounding
     precision: str = "float64"
     # in the default engine set of compare, bench, sweep and `--engines all` when installed; False:
-    # only when named (an engine whose one-by-one runs cost minutes here, e.g. on Warp's CPU device)
+    # only when named (an engine whose one-by-one runs cost minutes here, e.g. on Warp's CPU device;
+    # `gyrowheel engines` says so)
     in_default_set: bool = True
     # fills the settings a user did not give (name -> string or value) before they are checked:
     # a preset such as "PyBullet's own defaults"; None: the declared defaults

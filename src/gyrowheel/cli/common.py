@@ -201,8 +201,9 @@ def scenario_list(values, default) -> list:
 def default_engines(sc, quiet: bool = False) -> list:
     """The default engine set of compare, sweep and bench (and ``--engines all``): every
     installed engine that builds ``sc``'s model and runs every feature it uses, in registry
-    order, less those declared ``in_default_set=False``; the left-out ones are named once on
-    stderr (unless ``quiet``)."""
+    order, less those declared ``in_default_set=False`` (they run when named; `gyrowheel engines`
+    says which); the engines left out for their model, features or a missing package are named
+    once on stderr (unless ``quiet``)."""
     from .. import engines as eng
     from ..harness import capabilities
 
@@ -212,9 +213,6 @@ def default_engines(sc, quiet: bool = False) -> list:
     runs = [n for n in runs if n not in named]
     missing = [n for n in runs if not eng.is_available(n)[0]]
     if not quiet:
-        if named:
-            print(f"not run unless named with --engines (slow one by one here; docs/engine_contract.md): "
-                  f"{', '.join(named)}", file=sys.stderr)
         if lacking:
             print(f"not run on {sc.name} (they do not build its model or lack a feature it uses; "
                   f"docs/capabilities.md): {', '.join(lacking)}", file=sys.stderr)

@@ -39,7 +39,8 @@ def cmd_engines(args) -> int:
     for name in engines.ENGINES:
         sp = engines.spec(name)
         ok, info = engines.is_available(name)
-        print(f"{name:10s} {'available ' + info if ok else 'missing: ' + info}")
+        named = "" if sp.in_default_set else " (runs only when named: not in the default engine set)"
+        print(f"{name:11s} {'available ' + info if ok else 'missing: ' + info}{named}")
         if args.verbose:
             print(f"    {sp.summary}; accuracy knob {sp.knob}; doc {sp.doc}")
             print(f"    supports: {', '.join(f for f in FEATURES if f in sp.supports) or 'none'}"

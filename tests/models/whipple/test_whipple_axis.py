@@ -115,7 +115,8 @@ def test_compare_and_report_on_the_bicycle(tmp_path, capsys):
     doc = json.loads((out / "compare.json").read_text())
     from gyrowheel import engines as _engines
 
-    builds = [n for n in _engines.names() if _engines.spec(n).builds("whipple") and _engines.is_available(n)[0]]
+    builds = [n for n in _engines.names() if _engines.spec(n).builds("whipple") and _engines.is_available(n)[0]
+              and _engines.spec(n).in_default_set]  # (mujoco_warp runs only when named)
     assert [e["engine"] for e in doc["engines"]] == builds and "kane" in builds  # every engine that builds it
     m = doc["engines"][0]["metrics"]
     assert 1e-12 < m["err_lean_max"] == m["err_roll_max"] < 1e-4

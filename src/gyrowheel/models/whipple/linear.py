@@ -22,7 +22,6 @@ and the speed where the two real roots merge into the weave pair.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import dynamics as dyn
 from .packed import OFFSET, pack, set_torques
@@ -148,6 +147,8 @@ class Linear:
 def _first_sign_change(f, lo: float, hi: float, n: int, want: int | None) -> float:
     """brentq on the first bracket of a grid over [lo, hi] where f changes sign (to
     negative if want=-1); xtol 1e-15 (the last places are then rounding)."""
+    from scipy.optimize import brentq  # here, not at import: scipy.optimize costs 0.3-0.8 s to import
+
     vs = np.linspace(lo, hi, n)
     fs = np.array([f(v) for v in vs])
     for i in range(n - 1):
