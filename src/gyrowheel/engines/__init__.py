@@ -35,6 +35,7 @@ ENGINES = {
     "exudyn": "gyrowheel.engines.exudyn",
     "drake": "gyrowheel.engines.drake",
     "mujoco_warp": "gyrowheel.engines.mujoco.warp",
+    "mjx": "gyrowheel.engines.mujoco.mjx",
     "dart": "gyrowheel.engines.dart",
 }
 

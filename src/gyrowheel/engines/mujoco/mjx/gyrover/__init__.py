@@ -1,0 +1,2 @@
+"""The robot in MuJoCo MJX: the ``mujoco`` engine's model and mapping (engines/mujoco/gyrover),
+stepped by MJX on JAX (sim.py) (its masses: ../bodies.py)."""
