@@ -1,25 +1,20 @@
 """Both models' masses and inertias as the MJX model holds them (float64, or float32 with
 ``precision = float32``), read back through the ``mujoco`` engine's read-back of the same bodies
-(EngineSpec.bodies)."""
+(EngineSpec.bodies; ..held)."""
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
-from .rollout import held_model
+from ..held import bodies
 
 
-def _as_held(stepper):
-    return SimpleNamespace(model=held_model(stepper), settings=stepper.settings)
+def _held(stepper, model: str) -> list:
+    xm = stepper.mjx.m
+    return bodies(stepper, model, xm.body_mass, xm.body_inertia, xm.body_iquat)
 
 
 def gyrover(stepper) -> list:
-    from ..gyrover.bodies import read_bodies
-
-    return read_bodies(_as_held(stepper))
+    return _held(stepper, "gyrover")
 
 
 def whipple(stepper) -> list:
-    from ..whipple.bodies import read_bodies
-
-    return read_bodies(_as_held(stepper))
+    return _held(stepper, "whipple")

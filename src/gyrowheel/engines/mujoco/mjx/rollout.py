@@ -34,7 +34,7 @@ import numpy as np
 
 from ....contract import EngineError
 
-__all__ = ["MjxRollout", "OnMjx", "held_model", "x64", "use_compilation_cache"]
+__all__ = ["MjxRollout", "OnMjx", "x64", "use_compilation_cache"]
 
 _ENERGY_SENSORS = ("mjSENS_E_KINETIC", "mjSENS_E_POTENTIAL")
 
@@ -294,14 +294,3 @@ class OnMjx:
         st, sd, why, self.warm, elapsed = self.mjx(self.model, self.data, self.state, ctrl, self.warm, n)
         self._stats["engine_s"] += elapsed
         return st, sd, why
-
-
-def held_model(stepper):
-    """A copy of the stepper's MjModel holding the masses, principal inertias and axes as the MJX
-    model holds them (at the run's precision): what the body read-back (EngineSpec.bodies) compares."""
-    m = copy.copy(stepper.model)
-    xm = stepper.mjx.m
-    m.body_mass[:] = np.asarray(xm.body_mass, dtype=float)
-    m.body_inertia[:] = np.asarray(xm.body_inertia, dtype=float)
-    m.body_iquat[:] = np.asarray(xm.body_iquat, dtype=float)
-    return m

@@ -1,24 +1,19 @@
 """Both models' masses and inertias as the Warp model holds them (float32), read back through the
-``mujoco`` engine's read-back of the same bodies (EngineSpec.bodies)."""
+``mujoco`` engine's read-back of the same bodies (EngineSpec.bodies; ..held)."""
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
-from .rollout import held_model
+from ..held import bodies
 
 
-def _as_held(stepper):
-    return SimpleNamespace(model=held_model(stepper), settings=stepper.settings)
+def _held(stepper, model: str) -> list:
+    wm = stepper.warp.m
+    return bodies(stepper, model, wm.body_mass.numpy()[0], wm.body_inertia.numpy()[0], wm.body_iquat.numpy()[0])
 
 
 def gyrover(stepper) -> list:
-    from ..gyrover.bodies import read_bodies
-
-    return read_bodies(_as_held(stepper))
+    return _held(stepper, "gyrover")
 
 
 def whipple(stepper) -> list:
-    from ..whipple.bodies import read_bodies
-
-    return read_bodies(_as_held(stepper))
+    return _held(stepper, "whipple")

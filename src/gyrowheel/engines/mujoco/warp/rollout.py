@@ -19,7 +19,7 @@ import numpy as np
 
 from ....contract import EngineError
 
-__all__ = ["WarpRollout", "OnWarp", "warp_device", "held_model", "quiet_import"]
+__all__ = ["WarpRollout", "OnWarp", "warp_device", "quiet_import"]
 
 _INITIALISED = []
 
@@ -140,16 +140,3 @@ class OnWarp:
         st, sd, why, self.warm, elapsed = self.warp(self.model, self.data, self.state, ctrl, self.warm, n)
         self._stats["engine_s"] += elapsed
         return st, sd, why
-
-
-def held_model(stepper):
-    """A copy of the stepper's MjModel holding the masses, principal inertias and axes as the Warp
-    model holds them (float32): what the body read-back (EngineSpec.bodies) compares."""
-    import copy
-
-    m = copy.copy(stepper.model)
-    wm = stepper.warp.m
-    m.body_mass[:] = wm.body_mass.numpy()[0]
-    m.body_inertia[:] = wm.body_inertia.numpy()[0]
-    m.body_iquat[:] = wm.body_iquat.numpy()[0]
-    return m
