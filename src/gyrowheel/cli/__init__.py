@@ -90,9 +90,16 @@ _PATH_ERRNOS = {_errno.ENAMETOOLONG, _errno.ENOTDIR, _errno.ENOENT, _errno.EACCE
 from .._interrupts import Terminated  # noqa: E402 - SIGTERM as an exception
 
 
+def _nothing() -> None:
+    pass
+
+
 def main(argv=None) -> int:
-    restore = interrupts.install()  # in-process calls; the command has them from its first import
+    restore = _nothing
     try:
+        # in-process calls; the command has them from its first import. Inside the try: a signal
+        # deferred from the start-up imports may be raised by the deferral's timer while this runs
+        restore = interrupts.install()
         return _start(argv)
     except Terminated:  # between the parser and the command (the command catches its own)
         print("gyrowheel: terminated (SIGTERM); nothing unfinished was recorded as done", file=sys.stderr)
