@@ -144,22 +144,17 @@ SETTINGS = {
 def model_options(settings: dict) -> dict:
     """The MJCF options of the effective settings (the one place where settings become MJCF)."""
     s = settings
-    dt = s["dt"]
-    if s["solref"] == "auto":
-        solref = (AUTO_TIMECONST.get(s["integrator"], AUTO_TIMECONST_OTHER) * dt, 1.0)
-    else:
-        solref = s["solref"]
 
     def same_or(name):
         return None if s[name] == "same" else s[name]
 
     return {
-        "chain": s["chain"], "timestep": dt, "integrator": s["integrator"], "cone": s["cone"],
+        "chain": s["chain"], "timestep": s["dt"], "integrator": s["integrator"], "cone": s["cone"],
         "impratio": s["impratio"], "noslip_iterations": s["noslip_iterations"], "tolerance": s["tolerance"],
         "iterations": s["iterations"], "solver": s["solver"], "refsafe": bool(s["refsafe"]),
         "warmstart": bool(s["warmstart"]), "island": bool(s["island"]),
         "rim": s["rim"], "rim_halfwidth": s["rim_halfwidth"], "condim": s["condim"],
-        "friction": s["friction"], "solref": solref, "solreffriction": same_or("solreffriction"),
+        "friction": s["friction"], "solref": _solref(s), "solreffriction": same_or("solreffriction"),
         "solimp": SOLIMP_DEFAULT if s["solimp"] == "auto" else s["solimp"], "pitch_solref": same_or("pitch_solref"),
         "preload": float(s["preload"]),
         "rotor": s["rotor"], "rotor_kv": s["rotor_kv"],
@@ -190,24 +185,49 @@ def whipple_options(settings: dict) -> dict:
     }
 
 
-def build(scenario, settings: dict):
-    if getattr(scenario, "model", "gyrover") == "whipple":
-        from .whipple.sim import MujocoWhippleStepper
-
-        return MujocoWhippleStepper(scenario, settings, whipple_options(settings))
-    from .gyrover.sim import MujocoStepper
-
+def check_robot(name: str, scenario, settings: dict) -> None:
+    """The robot's cross-setting checks, shared by every MuJoCo flavour (mujoco, mjx, mujoco_warp)."""
     if settings["chain"] == "ball" and settings["rotor"] == "servo" and scenario.params.has_rotor:
-        raise SettingsError("engine 'mujoco': rotor = servo needs chain = hinge (in the ball chain the servo's "
+        raise SettingsError(f"engine '{name}': rotor = servo needs chain = hinge (in the ball chain the servo's "
                             f"damping acts on the carrier's pitch and RK4 blows up; {DOC}#rotor)")
-    return MujocoStepper(scenario, settings, model_options(settings))
+
+
+def build_with(name: str, robot: str, bicycle: str, check=None):
+    """A flavour's ``build``: the stepper classes ``robot`` and ``bicycle`` ("module:Class", imported
+    on first use so that the engine's package is not imported with the registry) on this engine's
+    MJCF options; ``check(scenario, settings)`` adds the flavour's own refusals for the robot."""
+    from importlib import import_module
+
+    def load(path: str):
+        module, cls = path.split(":")
+        return getattr(import_module(module, __package__), cls)
+
+    def build(scenario, settings: dict):
+        if getattr(scenario, "model", "gyrover") == "whipple":
+            return load(bicycle)(scenario, settings, whipple_options(settings))
+        if check is not None:
+            check(scenario, settings)
+        check_robot(name, scenario, settings)
+        return load(robot)(scenario, settings, model_options(settings))
+
+    return build
+
+
+build = build_with("mujoco", ".gyrover.sim:MujocoStepper", ".whipple.sim:MujocoWhippleStepper")
 
 
 # how the engine builds the one-wheel robot (joints, rim geometry, motors, rotor): the model's build
 # knobs; the rest are the engine's own (EngineSpec.settings / model_settings)
 GYROVER_BUILD = ('chain', 'rim', 'rim_halfwidth', 'rotor', 'rotor_kv', 'rotor_armature', 'rotor_rate', 'tilt_armature', 'tilt_omega', 'carrier_inertia', 'pitch_solref', 'preload', 'height')
-ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in GYROVER_BUILD}
-GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in GYROVER_BUILD}
+
+
+def split_knobs(settings: dict) -> tuple[dict, dict]:
+    """(the engine's own knobs, the robot's build knobs) of a flavour's settings (GYROVER_BUILD)."""
+    return ({k: v for k, v in settings.items() if k not in GYROVER_BUILD},
+            {k: v for k, v in settings.items() if k in GYROVER_BUILD})
+
+
+ENGINE_KNOBS, GYROVER_KNOBS = split_knobs(SETTINGS)
 
 # how the engine builds the bicycle (docs/engines/mujoco.md "The bicycle"); the contact's own
 # parameters (solref, solimp, friction, condim, cone, ...) are the engine's knobs, shared (solimp
@@ -250,3 +270,10 @@ ENGINE = EngineSpec(
     bodies={"gyrover": "gyrowheel.engines.mujoco.gyrover.bodies:read_bodies",
             "whipple": "gyrowheel.engines.mujoco.whipple.bodies:read_bodies"},
 )
+
+# what every flavour that steps this engine's MJCF elsewhere (mjx, mujoco_warp) shares with it: the
+# models, the mapping, the features; its MJCF files are this engine's (description_files here)
+FLAVOUR = {
+    "knob": "dt", "models": ENGINE.models, "supports": ENGINE.supports, "description_files": {},
+    "free_rotor": ENGINE.free_rotor, "mapping_roundtrip": ENGINE.mapping_roundtrip,
+}

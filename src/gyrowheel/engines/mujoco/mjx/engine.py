@@ -36,47 +36,33 @@ SETTINGS = {
     "precision": Setting("float64", _h("float64 (JAX's x64 mode, scoped to the run) | float32", "precision"), str,
                          choices=("float64", "float32")),
 }
-ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in mj.GYROVER_BUILD}
-GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in mj.GYROVER_BUILD}
+ENGINE_KNOBS, GYROVER_KNOBS = mj.split_knobs(SETTINGS)
 
 
-def build(scenario, settings: dict):
-    if getattr(scenario, "model", "gyrover") == "whipple":
-        from .whipple.sim import MjxWhippleStepper
-
-        return MjxWhippleStepper(scenario, settings, mj.whipple_options(settings))
-    from .gyrover.sim import MjxStepper
-
+def _no_preload(scenario, settings: dict) -> None:
     if settings["preload"] > 0:
         raise SettingsError("engine 'mjx': preload must be 0 (MJX 3.17 has no body transmission, which the "
                             f"mujoco engine's preload actuator is; {DOC}#what-mjx-cannot-take)")
-    if settings["chain"] == "ball" and settings["rotor"] == "servo" and scenario.params.has_rotor:
-        raise SettingsError("engine 'mjx': rotor = servo needs chain = hinge (as in engine 'mujoco': "
-                            f"{mj.DOC}#rotor)")
-    return MjxStepper(scenario, settings, mj.model_options(settings))
+
+
+build = mj.build_with("mjx", ".mjx.gyrover.sim:MjxStepper", ".mjx.whipple.sim:MjxWhippleStepper", check=_no_preload)
 
 
 ENGINE = EngineSpec(
+    **mj.FLAVOUR,
     name="mjx",
     error_source="MuJoCo's contact model (a knife-edge rim's soft frictional contact, first order in the contact "
                  "time constant), here without the preload MJX cannot carry.",
     summary="MuJoCo MJX (JAX, float64 or float32): the mujoco engine's model and soft frictional contact, "
             "no preload",
     packages=(("mujoco-mjx", "mujoco.mjx"), ("jax", "jax"), ("mujoco", "mujoco")),
-    knob="dt",
     settings=ENGINE_KNOBS,
     model_settings={"gyrover": GYROVER_KNOBS, "whipple": mj.WHIPPLE_KNOBS},
-    models=("gyrover", "whipple"),
     build=build,
     doc=DOC,
     style={"color": "C9", "linestyle": (0, (3, 1, 1, 1)), "marker": "X"},
     sweep=tuple((name, {"integrator": name}, "dt", (2e-3, 1e-3, 5e-4)) for name in INTEGRATORS),
     shown=("integrator", "solver", "precision"),
-    free_rotor=lambda settings: settings.get("rotor") == "free",
-    supports=mj.ENGINE.supports,
-    description_files={},  # the mujoco engine's MJCF (EngineSpec mujoco: description_files)
-    mapping_roundtrip={"gyrover": "gyrowheel.engines.mujoco.gyrover.mapping:roundtrip_error",
-                       "whipple": "gyrowheel.engines.mujoco.whipple.mapping:roundtrip_error"},
     bodies={"gyrover": "gyrowheel.engines.mujoco.mjx.bodies:gyrover",
             "whipple": "gyrowheel.engines.mujoco.mjx.bodies:whipple"},
     precision="float64",

@@ -9,7 +9,7 @@ on the same model and integrator, step by step, and against the reference.
 
 from __future__ import annotations
 
-from ....contract import EngineSpec, SettingsError
+from ....contract import EngineSpec
 from ....settings import Setting
 from .. import engine as mj
 
@@ -32,8 +32,7 @@ SETTINGS = {
     "device": Setting("auto", _h("Warp device: auto (a CUDA GPU when Warp finds one, else the CPU) | cpu | cuda",
                                  "device"), str, choices=("auto", "cpu", "cuda")),
 }
-ENGINE_KNOBS = {k: v for k, v in SETTINGS.items() if k not in mj.GYROVER_BUILD}
-GYROVER_KNOBS = {k: v for k, v in SETTINGS.items() if k in mj.GYROVER_BUILD}
+ENGINE_KNOBS, GYROVER_KNOBS = mj.split_knobs(SETTINGS)
 
 
 def _import(module: str):
@@ -42,39 +41,23 @@ def _import(module: str):
     return quiet_import(module)
 
 
-def build(scenario, settings: dict):
-    if getattr(scenario, "model", "gyrover") == "whipple":
-        from .whipple.sim import WarpWhippleStepper
-
-        return WarpWhippleStepper(scenario, settings, mj.whipple_options(settings))
-    from .gyrover.sim import WarpStepper
-
-    if settings["chain"] == "ball" and settings["rotor"] == "servo" and scenario.params.has_rotor:
-        raise SettingsError("engine 'mujoco_warp': rotor = servo needs chain = hinge (as in engine 'mujoco': "
-                            f"{mj.DOC}#rotor)")
-    return WarpStepper(scenario, settings, mj.model_options(settings))
+build = mj.build_with("mujoco_warp", ".warp.gyrover.sim:WarpStepper", ".warp.whipple.sim:WarpWhippleStepper")
 
 
 ENGINE = EngineSpec(
+    **mj.FLAVOUR,
     name="mujoco_warp",
     error_source="MuJoCo's contact model (a knife-edge rim's soft frictional contact, first order in the contact "
                  "time constant) in float32 arithmetic.",
     summary="MuJoCo Warp (float32, on a Warp device): the mujoco engine's model and soft frictional contact",
     packages=(("mujoco-warp", "mujoco_warp"), ("warp-lang", "warp"), ("mujoco", "mujoco")),
-    knob="dt",
     settings=ENGINE_KNOBS,
     model_settings={"gyrover": GYROVER_KNOBS, "whipple": mj.WHIPPLE_KNOBS},
-    models=("gyrover", "whipple"),
     build=build,
     doc=DOC,
     style={"color": "C8", "linestyle": (0, (5, 1)), "marker": "P"},
     sweep=tuple((name, {"integrator": name}, "dt", (2e-3, 1e-3, 5e-4)) for name in INTEGRATORS),
     shown=("integrator", "solver", "device"),
-    free_rotor=lambda settings: settings.get("rotor") == "free",
-    supports=mj.ENGINE.supports,
-    description_files={},  # the mujoco engine's MJCF (EngineSpec mujoco: description_files)
-    mapping_roundtrip={"gyrover": "gyrowheel.engines.mujoco.gyrover.mapping:roundtrip_error",
-                       "whipple": "gyrowheel.engines.mujoco.whipple.mapping:roundtrip_error"},
     bodies={"gyrover": "gyrowheel.engines.mujoco.warp.bodies:gyrover",
             "whipple": "gyrowheel.engines.mujoco.warp.bodies:whipple"},
     precision="float32",
