@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-__all__ = ["rot_x", "rot_y", "rot_z", "about", "rots", "abouts", "bodies", "N_RIM", "chain_poses", "knife_edge_contacts"]
+__all__ = ["rot_x", "rot_y", "rot_z", "about", "rots", "abouts", "bodies", "N_RIM", "chain_poses", "chain_rows",
+           "knife_edge_contacts"]
 
 N_RIM = 48
 
@@ -137,6 +138,29 @@ def chain_poses(c_r, v_cr, q, u, ix, params) -> dict:
     v_cf = v_s + np.cross(w_H, C_F - S)
     return {"C_R": c_r, "C_F": C_F, "R_B": R_B, "R_H": R_H, "v_CR": v_cr, "v_CF": v_cf, "w_B": w_B, "w_H": w_H,
             "w_R": w_R, "w_F": w_F}
+
+
+def chain_rows(c_r, q, u, ix, params) -> np.ndarray:
+    """State rows (N, 11) of N states of an engine's hinge chain (as :func:`chain_poses`): the
+    joints' readings as they are (continuous angles), the rear contact point's (x, y) and the
+    independent speeds (roll, rear wheel and steer rates). ``c_r`` (N, 3) is the rear wheel's
+    centre in Meijaard's axes; the contact is the knife edge's, rR from it along the yawed and
+    rolled frame's z (down): independent of the centre's height, so a mapping's round trip is
+    exact whatever rim the engine stands on."""
+    q = np.atleast_2d(q)
+    u = np.atleast_2d(u)
+    yaw, roll = q[:, ix["yaw"]], q[:, ix["roll"]]
+    # Rz(yaw) Rx(roll) (0, 0, 1) = (sin yaw sin roll, -cos yaw sin roll, cos roll)
+    down = np.column_stack([np.sin(yaw) * np.sin(roll), -np.cos(yaw) * np.sin(roll), np.cos(roll)])
+    p_r = np.atleast_2d(c_r) + params.rR * down
+    out = np.empty((len(q), 11))
+    out[:, 0], out[:, 1] = p_r[:, 0], p_r[:, 1]
+    for i, name in enumerate(("yaw", "roll", "pitch", "steer", "rear_wheel", "front_wheel"), start=2):
+        out[:, i] = q[:, ix[name]]
+    out[:, 8] = u[:, ix["roll"]]
+    out[:, 9] = u[:, ix["rear_wheel"]]
+    out[:, 10] = u[:, ix["steer"]]
+    return out
 
 
 def knife_edge_contacts(P, params) -> dict:

@@ -25,12 +25,10 @@ C_R's height, so the round trip is exact). The diagnostics are the knife edges' 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ....models.whipple import geometry as geo
-from ....models.whipple import kinematics as kin
+from ....models.whipple.rim import Rim, resting_rear_centre, rims
 from .build import WHIPPLE_HALF_HEIGHT, C
 
 __all__ = ["C", "N_DOF", "J", "Rim", "rims", "to_engine", "from_engine", "poses", "contact_diagnostics",
@@ -38,41 +36,6 @@ __all__ = ["C", "N_DOF", "J", "Rim", "rims", "to_engine", "from_engine", "poses"
 
 N_DOF = 9
 J = {"x": 0, "y": 1, "z": 2, "yaw": 3, "roll": 4, "pitch": 5, "rear_wheel": 6, "steer": 7, "front_wheel": 8}
-_ROW = ("x", "y", "yaw", "roll", "pitch", "steer", "rear_wheel", "front_wheel")
-
-
-@dataclass(frozen=True)
-class Rim:
-    """A wheel's contact rim as DART's detector sees it: a flat band of half-width ``hh`` (along the
-    axle) at radius ``R``, its edges swept by a ball of radius ``rho`` (Bullet's margin; 0 for FCL,
-    DART, ODE). The exact cylinder of radius r and half-height h is ``Rim.cylinder(r, h)``, the
-    knife edge ``Rim(r)``."""
-
-    R: float
-    hh: float = 0.0
-    rho: float = 0.0
-
-    @classmethod
-    def cylinder(cls, radius: float, half_height: float, margin: float = 0.0) -> "Rim":
-        return cls(radius - margin, max(half_height - margin, 0.0), margin)
-
-    def offset(self, axle):
-        """The rim's lowest point relative to the wheel centre (N, 3), Meijaard's axes (z down),
-        for unit axles (N, 3): R along the wheel plane's steepest descent, hh along the axle
-        towards the ground, rho straight down."""
-        axle = np.atleast_2d(axle)
-        down = np.array([0.0, 0.0, 1.0])
-        g = down - axle[:, 2:3] * axle
-        n = np.linalg.norm(g, axis=1, keepdims=True)
-        g = np.where(n > 1e-12, g / np.where(n > 1e-12, n, 1.0), down)
-        s = np.where(axle[:, 2:3] >= 0.0, 1.0, -1.0)
-        return self.R * g + self.hh * s * axle + self.rho * down
-
-
-def rims(params, half_height: float, rim_offset: float = 0.0, margin: float = 0.0) -> tuple:
-    """(rear, front) :class:`Rim` of the contact cylinders (``margin``: build.detector_margin's)."""
-    return (Rim.cylinder(params.rR + rim_offset, half_height, margin),
-            Rim.cylinder(params.rF + rim_offset, half_height, margin))
 
 
 def to_engine(row, params, rear_rim: Rim | None = None):
@@ -82,12 +45,7 @@ def to_engine(row, params, rear_rim: Rim | None = None):
     (``rear_rim``; default the knife edge) touches the ground, moving so that the rim's material
     contact point is at rest."""
     row = np.asarray(row, dtype=float)
-    v = kin.velocities(row, params)
-    rim = rear_rim or Rim(params.rR)
-    off = rim.offset(v["R_B"][:, 1])[0]
-    c_r = np.array(v["C_R"], dtype=float)
-    c_r[2] = -off[2]  # the rim's lowest point on the ground (z down)
-    v_cr = -np.cross(v["w_R"], off)  # the rim's material contact point at rest
+    c_r, v_cr, v = resting_rear_centre(row, params, rear_rim)
     jpos = np.empty(N_DOF)
     jpos[0:3] = C @ c_r
     yaw_d, roll_d, pitch_d, steer_d, rear_d, front_d = v["rates"]
@@ -98,30 +56,10 @@ def to_engine(row, params, rear_rim: Rim | None = None):
     return jpos, jvel
 
 
-def _rear_contact(jpos, params):
-    """(N, 3) Meijaard coordinates of the rear knife edge's contact: rR from C_R along the
-    yawed-and-rolled frame's z (down)."""
-    q = np.atleast_2d(jpos)
-    c_r = q[:, 0:3] @ C  # C is its own inverse (and symmetric)
-    yaw, roll = q[:, 3], q[:, 4]
-    down = np.column_stack([np.sin(yaw) * np.sin(roll), -np.cos(yaw) * np.sin(roll), np.cos(roll)])
-    return c_r + params.rR * down
-
-
 def from_engine(jpos, jvel, params) -> np.ndarray:
-    """State rows (N, 11) of N engine states: the joint readings, the rear contact point's (x, y)
-    (:func:`_rear_contact`) and the independent speeds (roll, rear wheel and steer rates)."""
-    q = np.atleast_2d(jpos)
-    u = np.atleast_2d(jvel)
-    p_r = _rear_contact(q, params)
-    out = np.empty((len(q), 11))
-    out[:, 0], out[:, 1] = p_r[:, 0], p_r[:, 1]
-    for i, name in enumerate(_ROW[2:], start=2):
-        out[:, i] = q[:, J[name]]
-    out[:, 8] = u[:, J["roll"]]
-    out[:, 9] = u[:, J["rear_wheel"]]
-    out[:, 10] = u[:, J["steer"]]
-    return out
+    """State rows (N, 11) of N engine states (geometry.chain_rows): the generalized coordinates as they are, the
+    rear knife edge's contact (x, y) from C_R and the independent speeds."""
+    return geo.chain_rows(np.atleast_2d(jpos)[:, 0:3] @ C, jpos, jvel, J, params)
 
 
 def poses(jpos, jvel, params) -> dict:

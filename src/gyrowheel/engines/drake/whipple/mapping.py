@@ -54,28 +54,10 @@ def to_engine(row, params, *, height: float | None = None):
     return c, r
 
 
-def _rear_contact(coords, params):
-    """(N, 3) the rear knife edge's contact: rR from C_R along the yawed-and-rolled frame's z (down)."""
-    c = np.atleast_2d(coords)
-    c_r = c[:, 0:3] - np.array([0.0, 0.0, params.rR])
-    yaw, roll = c[:, 3], c[:, 4]
-    down = np.column_stack([np.sin(yaw) * np.sin(roll), -np.cos(yaw) * np.sin(roll), np.cos(roll)])
-    return c_r + params.rR * down
-
-
 def from_engine(coords, rates, params) -> np.ndarray:
-    """State rows (N, 11) of N joint states (coordinates and rates in ``build.JOINTS`` order)."""
-    c = np.atleast_2d(coords)
-    r = np.atleast_2d(rates)
-    p_r = _rear_contact(c, params)
-    out = np.empty((len(c), 11))
-    out[:, 0], out[:, 1] = p_r[:, 0], p_r[:, 1]
-    for i, name in enumerate(("yaw", "roll", "pitch", "steer", "rear_wheel", "front_wheel"), start=2):
-        out[:, i] = c[:, INDEX[name]]
-    out[:, 8] = r[:, INDEX["roll"]]
-    out[:, 9] = r[:, INDEX["rear_wheel"]]
-    out[:, 10] = r[:, INDEX["steer"]]
-    return out
+    """State rows (N, 11) of N engine states (geometry.chain_rows): the joint readings as they are, the
+    rear knife edge's contact (x, y) from C_R and the independent speeds."""
+    return geo.chain_rows(np.atleast_2d(coords)[:, 0:3] - np.array([0.0, 0.0, params.rR]), coords, rates, INDEX, params)
 
 
 def poses(coords, rates, params) -> dict:

@@ -40,8 +40,6 @@ C = np.diag([1.0, -1.0, -1.0])  # Meijaard's ground axes -> MuJoCo's world axes 
 NQ = NV = 9
 # qpos (= qvel) index of each joint
 QPOS = {"x": 0, "y": 1, "z": 2, "yaw": 3, "roll": 4, "pitch": 5, "rear_wheel": 6, "steer": 7, "front_wheel": 8}
-_ROW = ("x", "y", "yaw", "roll", "pitch", "steer", "rear_wheel", "front_wheel", "roll_rate", "rear_wheel_rate",
-        "steer_rate")
 
 
 def to_engine(row, params, *, height: float | None = None):
@@ -65,32 +63,10 @@ def to_engine(row, params, *, height: float | None = None):
     return qpos, qvel
 
 
-def _rear_contact(qpos, params):
-    """(N, 3) Meijaard coordinates of the rear knife edge's contact: rR from C_R along the
-    yawed-and-rolled frame's z (down), the rear wheel's lowest point in its plane."""
-    q = np.atleast_2d(qpos)
-    c_r = (q[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C  # C is its own inverse (and symmetric)
-    yaw, roll = q[:, 3], q[:, 4]
-    # Rz(yaw) Rx(roll) (0, 0, 1) = (sin yaw sin roll, -cos yaw sin roll, cos roll)
-    down = np.column_stack([np.sin(yaw) * np.sin(roll), -np.cos(yaw) * np.sin(roll), np.cos(roll)])
-    return c_r + params.rR * down
-
-
 def from_engine(qpos, qvel, params) -> np.ndarray:
-    """State rows (N, 11) of N engine states: the hinge readings (continuous angles), the rear
-    contact point's (x, y) (:func:`_rear_contact`) and the independent speeds (roll, rear wheel
-    and steer rates, the hinges' rates)."""
-    q = np.atleast_2d(qpos)
-    u = np.atleast_2d(qvel)
-    p_r = _rear_contact(q, params)
-    out = np.empty((len(q), 11))
-    out[:, 0], out[:, 1] = p_r[:, 0], p_r[:, 1]
-    for i, name in enumerate(_ROW[2:8], start=2):
-        out[:, i] = q[:, QPOS[name]]
-    out[:, 8] = u[:, QPOS["roll"]]
-    out[:, 9] = u[:, QPOS["rear_wheel"]]
-    out[:, 10] = u[:, QPOS["steer"]]
-    return out
+    """State rows (N, 11) of N engine states (geometry.chain_rows): the hinge readings as they are, the
+    rear knife edge's contact (x, y) from C_R and the independent speeds."""
+    return geo.chain_rows((np.atleast_2d(qpos)[:, 0:3] + np.array([0.0, 0.0, params.rR])) @ C, qpos, qvel, QPOS, params)
 
 
 def roll(qpos) -> np.ndarray:
