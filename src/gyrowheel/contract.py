@@ -125,6 +125,11 @@ class EngineSpec:
     # only when named (an engine whose one-by-one runs cost minutes here, e.g. on Warp's CPU device;
     # `gyrowheel engines` says so)
     in_default_set: bool = True
+    # "module:function(n_worlds, settings, **options) -> Batcher": the engine steps many scenarios
+    # at once (engines/batched.py); None: one by one. ``batch_worlds``: how many grid points a sweep
+    # sends to one batched call (its batches of tasks hold that many points of this engine)
+    batch: str | None = None
+    batch_worlds: int = 64
     # fills the settings a user did not give (name -> string or value) before they are checked:
     # a preset such as "PyBullet's own defaults"; None: the declared defaults
     preset: Callable[[dict], dict] | None = None

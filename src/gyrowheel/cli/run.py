@@ -43,6 +43,9 @@ def cmd_engines(args) -> int:
         print(f"{name:11s} {'available ' + info if ok else 'missing: ' + info}{named}")
         if args.verbose:
             print(f"    {sp.summary}; accuracy knob {sp.knob}; doc {sp.doc}")
+            if sp.batch is not None:
+                print(f"    batched: steps many scenarios at once (a sweep sends {sp.batch_worlds} grid points a "
+                      "call; docs/engine_contract.md#batched-runs)")
             print(f"    supports: {', '.join(f for f in FEATURES if f in sp.supports) or 'none'}"
                   f"; not: {', '.join(f for f in FEATURES if f not in sp.supports) or 'none'}")
             for k, s in sp.settings.items():

@@ -50,7 +50,7 @@ def cmd_sweep(args) -> int:
                         force=args.force, max_wall_s=args.max_wall, max_steps=args.max_steps, parents=args.parents,
                         warn=lambda m: print(f"gyrowheel: warning: {m}", file=sys.stderr),
                         probe_rad=args.probe, scheduler=scheduler, workers=args.workers,
-                        batch=args.batch, quiet=args.quiet, command=["gyrowheel"] + sys.argv[1:])
+                        batch=args.batch, batched=not args.one_by_one, quiet=args.quiet, command=["gyrowheel"] + sys.argv[1:])
     except KeyboardInterrupt as e:
         from .common import Terminated
 
@@ -101,7 +101,11 @@ def add_commands(sub) -> None:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="an existing Dask scheduler (default: a local cluster)")
     p.add_argument("--workers", type=_workers, help="local cluster size (default: one per core; 0: in this process)")
-    p.add_argument("--batch", type=count("--batch"), help="tasks per Dask task (default: automatic)")
+    p.add_argument("--batch", type=count("--batch"), help="tasks per Dask task (default: automatic; with an "
+                   "engine that steps many scenarios at once, its batch_worlds grid points a call)")
+    p.add_argument("--one-by-one", action="store_true",
+                   help="run every grid point on its own, also for engines that step many at once (the same rows; "
+                   "docs/cli.md 'Batched engines')")
     p.add_argument("--out", required=True, help="output directory (sweep.csv is appended to)")
     p.add_argument("--no-plots", action="store_true", help="do not draw the heatmaps")
     add_budget_options(p)  # --max-wall (each run), --force (outside the validated ranges), --parents

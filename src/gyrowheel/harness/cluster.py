@@ -369,7 +369,12 @@ def auto_batch(n_tasks: int, n_workers: int) -> int:
 
 
 def _run_batch(fn, batch: list) -> list:
-    """On a worker: [(index, True, rows) or (index, False, message)] for each (index, task)."""
+    """On a worker: [(index, True, rows) or (index, False, message)] for each (index, task).
+    ``fn.many(tasks) -> [(ok, rows or message)]``, where ``fn`` has it, takes the whole batch at
+    once (the sweep's batched engines step its grid points together)."""
+    many = getattr(fn, "many", None)
+    if many is not None and len(batch) > 1:
+        return [(i, ok, payload) for (i, _), (ok, payload) in zip(batch, many([t for _, t in batch]))]
     out = []
     for i, task in batch:
         try:

@@ -24,6 +24,7 @@ import itertools
 import json
 import math
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,8 @@ from . import conditioning as cond
 from .cluster import LocalStart, RowsError, default_workers, read_rows, run_tasks
 
 __all__ = ["parse_grid", "set_key", "scenario_at", "sweep_tasks", "point_task", "run_sweep", "TASK_KEY",
-           "write_sweep_json", "check_horizon", "warm_tasks", "Warm"]
+           "write_sweep_json", "check_horizon", "warm_tasks", "Warm",
+           "point_tasks", "batched_batch"]
 
 # the fields that identify a sweep task (a rerun skips the ones already in sweep.csv)
 TASK_KEY = ("model", "scenario", "duration", "sample", "probe_rad", "point", "engine", "settings")
@@ -164,8 +166,8 @@ def _split_axes(axes: list[tuple[str, list]], engine_names) -> tuple[list, dict]
 
 def sweep_tasks(sc: Scenario, axes: list[tuple[str, list]], engine_names, *, settings: dict | None = None,
                 duration: float | None = None, sample: float = 1e-3, probe_rad: float = cond.DEFAULT_PROBE_RAD,
-                force: bool = False, max_wall_s: float | None = None, warn=None, max_steps: int | None = None
-                ) -> tuple[list[dict], list[str]]:
+                force: bool = False, max_wall_s: float | None = None, warn=None, max_steps: int | None = None,
+                batched: bool = True) -> tuple[list[dict], list[str]]:
     """Every (grid point, engine, setting combination) as a task, point-major (so that a batch
     holds the engines of one point and shares its reference runs), and the grid's column names.
     Every point's scenario and every engine's settings are validated here, before anything runs."""
@@ -206,7 +208,7 @@ def sweep_tasks(sc: Scenario, axes: list[tuple[str, list]], engine_names, *, set
                               "probe_rad": float(probe_rad), "point": json.dumps(point, sort_keys=True),
                               "engine": e, "settings": json.dumps(st, sort_keys=True),
                               "grid": {**point, **grid_st}, "scenario_doc": ref_doc, "max_wall_s": max_wall_s,
-                              "max_steps": max_steps,
+                              "max_steps": max_steps, "batched": bool(batched),
                               "grid_axes": [k for k, _ in scen_axes]})
     return tasks, cols
 
@@ -223,37 +225,116 @@ def _reference(doc: str, sample: float, probe_rad: float, max_wall_s: float | No
     return sp, ref, probe, time.perf_counter() - t0
 
 
-def point_task(task: dict) -> list[dict]:
-    """One engine at one grid point: every compare metric, the conditioning, the wall times.
-    Top-level and picklable (it runs on Dask workers). An engine that is missing or fails is a
-    row with that status, not a crash of the sweep."""
-    cached = _reference.cache_info().hits
-    sp, ref, probe, ref_wall = _reference(task["scenario_doc"], task["sample"], task["probe_rad"], task.get("max_wall_s"))
-    shared = _reference.cache_info().hits > cached
+def _point(task: dict, refs: dict | None = None):
+    """(scenario, reference, probe, the row so far) of a task's grid point: the reference and its
+    conditioning probe shared by the engines of one point (``_reference``'s cache in this worker,
+    or ``refs``, a batch's own)."""
+    key = (task["scenario_doc"], task["sample"], task["probe_rad"], task.get("max_wall_s"))
+    if refs is not None and key in refs:
+        sp, ref, probe, ref_wall = refs[key]
+        shared = True
+    else:
+        cached = _reference.cache_info().hits
+        sp, ref, probe, ref_wall = _reference(*key)
+        shared = _reference.cache_info().hits > cached
+        if refs is not None:
+            refs[key] = (sp, ref, probe, ref_wall)
     row = dict(task["grid"])
     row.update(grid_axes=task.get("grid_axes", list(json.loads(task["point"]))), engine=task["engine"], settings=task["settings"],
                model=task.get("model", sp.model), scenario=task["scenario"],
                duration=task["duration"], ref_stop=ref.stop.reason, ref_stop_t=float(ref.stop.t),
                ref_wall_s=0.0 if shared else ref_wall)
-    st = json.loads(task["settings"])
-    if ref.stop.reason == "budget":  # never an error against a truncated reference
-        return [dict(row, status="budget", message=f"the reference: {ref.stop.message}"[:300])]
+    return sp, ref, probe, row
+
+
+def _finish(task: dict, sp, ref, probe, row: dict, tr, sim_wall: float) -> list[dict]:
+    """The task's row from its engine run ``tr`` (a Trajectory, or the exception the run raised)."""
+    if isinstance(tr, eng.EngineUnavailable):
+        return [dict(row, status="missing", message=str(tr))]
+    if isinstance(tr, (eng.EngineError, eng.SettingsError, ValueError, RuntimeError, FloatingPointError)):
+        return [dict(row, status="error", message=f"{type(tr).__name__}: {tr}"[:300])]
+    if isinstance(tr, BaseException):
+        raise tr
     t0 = time.perf_counter()
-    try:
-        tr = eng.simulate(task["engine"], sp, st, sample=task["sample"], max_wall_s=task.get("max_wall_s"),
-                          max_steps=task.get("max_steps"))
-    except eng.EngineUnavailable as e:
-        return [dict(row, status="missing", message=str(e))]
-    except (eng.EngineError, eng.SettingsError, ValueError, RuntimeError, FloatingPointError) as e:
-        return [dict(row, status="error", message=f"{type(e).__name__}: {e}"[:300])]
-    sim_wall = time.perf_counter() - t0
     m = mx.all_metrics(tr, ref)
     m.pop("repeats", None)
     row.update(status="ok", message=tr.stop.message, **m)
     row.update(cond.engine_conditioning(task["engine"], sp, tr, ref, probe, m))
     row.update(sim_wall_s=sim_wall, settings_effective=json.dumps(tr.meta["settings"], sort_keys=True, default=str),
-               task_wall_s=time.perf_counter() - t0 + (0.0 if shared else ref_wall))
+               task_wall_s=sim_wall + time.perf_counter() - t0 + row["ref_wall_s"])
     return [row]
+
+
+def point_task(task: dict) -> list[dict]:
+    """One engine at one grid point: every compare metric, the conditioning, the wall times.
+    Top-level and picklable (it runs on Dask workers). An engine that is missing or fails is a
+    row with that status, not a crash of the sweep."""
+    sp, ref, probe, row = _point(task)
+    if ref.stop.reason == "budget":  # never an error against a truncated reference
+        return [dict(row, status="budget", message=f"the reference: {ref.stop.message}"[:300])]
+    t0 = time.perf_counter()
+    try:
+        tr = eng.simulate(task["engine"], sp, json.loads(task["settings"]), sample=task["sample"],
+                          max_wall_s=task.get("max_wall_s"), max_steps=task.get("max_steps"))
+    except (eng.EngineUnavailable, eng.EngineError, eng.SettingsError, ValueError, RuntimeError,
+            FloatingPointError) as e:
+        tr = e
+    return _finish(task, sp, ref, probe, row, tr, time.perf_counter() - t0)
+
+
+def point_tasks(tasks: list[dict]) -> list[tuple[bool, object]]:
+    """A batch of tasks on one worker (cluster._run_batch): those of an engine that steps many
+    scenarios at once (``EngineSpec.batch``) with equal settings go to one batched call
+    (engines.batched.simulate_batch: the same rows as one by one; a row's ``sim_wall_s`` is its
+    share of the batch's wall), the others one by one. [(ok, rows or the error's line)] in order."""
+    from ..engines.batched import simulate_batch
+
+    out: list = [None] * len(tasks)
+    refs: dict = {}
+    groups: dict = {}
+    for j, t in enumerate(tasks):
+        try:
+            batched = t.get("batched", True) and eng.spec(t["engine"]).batch is not None
+        except ValueError:
+            batched = False
+        if batched:
+            groups.setdefault((t["engine"], t["settings"], t["sample"], t.get("max_wall_s"), t.get("max_steps")),
+                              []).append(j)
+        else:
+            out[j] = _one(point_task, t)
+    for (engine, settings, sample, max_wall_s, max_steps), idx in groups.items():
+        if len(idx) == 1:
+            out[idx[0]] = _one(point_task, tasks[idx[0]])
+            continue
+        try:
+            points = {j: _point(tasks[j], refs) for j in idx}
+            run = [j for j in idx if points[j][1].stop.reason != "budget"]
+            for j in idx:
+                if j not in run:
+                    out[j] = (True, [dict(points[j][3], status="budget",
+                                          message=f"the reference: {points[j][1].stop.message}"[:300])])
+            t0 = time.perf_counter()
+            trs = simulate_batch(engine, [points[j][0] for j in run], json.loads(settings), sample=sample,
+                                 max_wall_s=max_wall_s, max_steps=max_steps)
+            share = (time.perf_counter() - t0) / max(len(run), 1)
+            for j, tr in zip(run, trs):
+                out[j] = _one(lambda t, j=j, tr=tr: _finish(t, *points[j], tr, share), tasks[j])
+        except Exception as e:  # noqa: BLE001 - the group's tasks fail as their one-by-one runs would
+            line = traceback.format_exception_only(type(e), e)[-1].strip()
+            for j in idx:
+                if out[j] is None:
+                    out[j] = (False, line)
+    return out
+
+
+def _one(fn, task):
+    try:
+        return True, list(fn(task) or [])
+    except Exception as e:  # noqa: BLE001 - a failing task is reported, the batch goes on
+        return False, traceback.format_exception_only(type(e), e)[-1].strip()
+
+
+point_task.many = point_tasks  # cluster._run_batch hands a worker's whole batch to it
 
 
 class Warm:
@@ -320,6 +401,18 @@ def check_horizon(csv_path, tasks: list[dict], axes: list[str]) -> None:
                         "another --out")
 
 
+def batched_batch(tasks: list[dict], engine_names, n_workers: int) -> int | None:
+    """Tasks per Dask task when an engine of the sweep steps many scenarios at once: enough for
+    its ``batch_worlds`` grid points a call (tasks are point-major: a point's engines together),
+    at most an even share per worker; None (automatic) when no engine does."""
+    worlds = [eng.spec(e).batch_worlds for e in engine_names if eng.spec(e).batch is not None]
+    if not worlds or not tasks:
+        return None
+    points = len({t["point"] for t in tasks})
+    per_point = max(1, round(len(tasks) / max(points, 1)))
+    return max(1, min(max(worlds) * per_point, math.ceil(len(tasks) / max(1, n_workers))))
+
+
 def write_sweep_json(out_dir: Path, doc: dict, name: str = "sweep") -> Path:
     p = Path(out_dir) / f"{safe_stem(name)}.json"
     write_atomic(p, json.dumps(_jsonable(doc), indent=1, sort_keys=True, default=str) + "\n")
@@ -331,7 +424,7 @@ def run_sweep(sc: Scenario, axes, engine_names, out_dir, *, settings: dict | Non
               scheduler: str | None = None, workers: int | None = None, batch: int | None = None,
               quiet: bool = False, command=None, name: str = "sweep", extra: dict | None = None,
               parents: bool = True, force: bool = False, max_wall_s: float | None = None, warn=None,
-              max_steps: int | None = None, close_later: bool = False) -> dict:
+              max_steps: int | None = None, close_later: bool = False, batched: bool = True) -> dict:
     """Build the tasks (validating everything), run what is not yet in OUT/NAME.csv, write
     OUT/NAME.json (``extra`` joins it); returns {rows, columns, tasks, wall_s}. Through
     gyrowheel.output.OutputDir: a second sweep into the same folder refuses while this one runs.
@@ -339,7 +432,9 @@ def run_sweep(sc: Scenario, axes, engine_names, out_dir, *, settings: dict | Non
     On the local cluster (``scheduler`` None, ``workers`` not 0 or 1) a grid of at least
     EARLY_START_POINTS points starts the workers before its tasks are built, and every worker
     warms up once (:class:`Warm`); ``close_later``: the cluster closes in the background
-    (:func:`.cluster.wait_closed`)."""
+    (:func:`.cluster.wait_closed`). ``batched``: an engine that steps many scenarios at once
+    (``EngineSpec.batch``) gets up to its ``batch_worlds`` grid points per call (False: one by one,
+    the same rows)."""
     name = safe_stem(name)
     start = None
     n_points = math.prod(len(v) for k, v in axes if k.partition(".")[0] not in eng.ENGINES) if axes else 1
@@ -351,7 +446,8 @@ def run_sweep(sc: Scenario, axes, engine_names, out_dir, *, settings: dict | Non
         return _run_sweep(sc, axes, engine_names, out_dir, name, start, settings=settings, duration=duration,
                           sample=sample, probe_rad=probe_rad, scheduler=scheduler, workers=workers, batch=batch,
                           quiet=quiet, command=command, extra=extra, parents=parents, force=force,
-                          max_wall_s=max_wall_s, warn=warn, max_steps=max_steps, close_later=close_later)
+                          max_wall_s=max_wall_s, warn=warn, max_steps=max_steps, close_later=close_later,
+                          batched=batched)
     finally:
         if start is not None:
             start.close()  # (run_tasks closed it already on its way; a refusal before it did not)
@@ -359,9 +455,13 @@ def run_sweep(sc: Scenario, axes, engine_names, out_dir, *, settings: dict | Non
 
 def _run_sweep(sc, axes, engine_names, out_dir, name, start, *, settings, duration, sample, probe_rad, scheduler,
                workers, batch, quiet, command, extra, parents, force, max_wall_s, warn, max_steps,
-               close_later=False) -> dict:
+               close_later=False, batched=True) -> dict:
     tasks, cols = sweep_tasks(sc, axes, engine_names, settings=settings, duration=duration, sample=sample,
-                              probe_rad=probe_rad, force=force, max_wall_s=max_wall_s, warn=warn, max_steps=max_steps)
+                              probe_rad=probe_rad, force=force, max_wall_s=max_wall_s, warn=warn, max_steps=max_steps,
+                              batched=batched)
+    if batch is None and batched:
+        batch = batched_batch(tasks, engine_names, 1 if scheduler is not None or workers in (0, 1)
+                              else (workers or default_workers()))
     check_horizon(Path(out_dir) / f"{name}.csv", tasks, [k for k, _ in axes])  # before anything is written
     warm = None if workers == 0 and scheduler is None else Warm(
         warm_tasks(sc, engine_names, settings=settings, sample=sample, probe_rad=probe_rad))
@@ -374,7 +474,7 @@ def _run_sweep(sc, axes, engine_names, out_dir, name, start, *, settings, durati
                "reference": {"engine": "kane", "settings": REFERENCE_SETTINGS}, "command": command or [],
                "scheduler": scheduler or f"local cluster ({workers if workers is not None else 'one per core'} workers)",
                "provenance": provenance(_packages(engine_names) + ("dask", "distributed")), "status": "running",
-               "csv": f"{name}.csv",
+               "csv": f"{name}.csv", "batched": bool(batched), "tasks_per_batch": batch,
                **(extra or {})}
         had_rows = (out / f"{name}.csv").exists()
         write_sweep_json(out, doc, name)

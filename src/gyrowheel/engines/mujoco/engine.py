@@ -269,6 +269,7 @@ ENGINE = EngineSpec(
                        "whipple": "gyrowheel.engines.mujoco.whipple.mapping:roundtrip_error"},
     bodies={"gyrover": "gyrowheel.engines.mujoco.gyrover.bodies:read_bodies",
             "whipple": "gyrowheel.engines.mujoco.whipple.bodies:read_bodies"},
+    batch="gyrowheel.engines.mujoco.batch:c_mujoco",
 )
 
 # what every flavour that steps this engine's MJCF elsewhere (mjx, mujoco_warp) shares with it: the

@@ -67,4 +67,5 @@ ENGINE = EngineSpec(
             "whipple": "gyrowheel.engines.mujoco.mjx.bodies:whipple"},
     precision="float64",
     in_default_set=False,
+    batch="gyrowheel.engines.mujoco.batch:mjx",
 )

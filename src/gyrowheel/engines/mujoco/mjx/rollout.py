@@ -263,6 +263,32 @@ class MjxRollout:
             w = np.asarray(w, dtype=float)[None]
         return states, sens, "", w, time.perf_counter() - t0
 
+    def batch_steps(self, states: np.ndarray, ctrl: np.ndarray, warm: np.ndarray, n: int):
+        """n steps of nworld worlds at once, as :meth:`__call__` of each (the vmapped chunk, ``length``
+        steps per call): ``states`` (nworld, nstate), ``ctrl`` (nworld, n, nu), ``warm`` (nworld, nv)
+        -> (states (nworld, n, nstate), sensors (nworld, n, ns), warm (nworld, nv))."""
+        L, dt = self.length, self.dtype
+        nw = len(states)
+        out = np.empty((nw, n, 1 + self.nq + self.nv))
+        sens = np.empty((nw, n, self.ns))
+        s = np.asarray(states, dt)
+        w = np.asarray(warm, dt).reshape(nw, self.nv)
+        with x64(self.precision):
+            f = None
+            for k0 in range(0, n, L):
+                k = min(L, n - k0)
+                c = np.empty((nw, L, self.nu), dt)
+                c[:, :k] = ctrl[:, k0:k0 + k]
+                c[:, k:] = ctrl[:, k0 + k - 1:k0 + k]
+                args = (self.d0, s, c, w, np.int64(k) if self.precision == "float64" else np.int32(k))
+                f = f or compiled("batch", self.cfg, self.m, *args)
+                rows, sd, w = f(self.m, *args)
+                rows = np.asarray(rows, dtype=float)
+                out[:, k0:k0 + k] = rows[:, :k]
+                sens[:, k0:k0 + k] = np.asarray(sd, dtype=float)[:, :k]
+                s = np.asarray(rows[:, k - 1], dt)
+        return out, sens, np.asarray(w, dtype=float)
+
     def batch(self, states: np.ndarray, ctrl: np.ndarray):
         """nworld worlds at once (``jax.vmap`` of the chunk): ``states`` (nworld, nstate), ``ctrl``
         (nworld, n, nu) -> (states (nworld, n, nstate), sensors (nworld, n, nsensordata)), numpy
@@ -284,13 +310,11 @@ class OnMjx:
 
     def __init__(self, scenario, settings: dict, opts: dict):
         super().__init__(scenario, settings, opts)
-        self.mjx = MjxRollout(self.model, settings["precision"], length=self.per_chunk)
+        # in a batch (engines/batched.py) the batch's MJX model, else its own
+        self.mjx = (MjxRollout(self.model, settings["precision"], length=self.per_chunk) if self.member is None
+                    else self.member.shared(self))
+        self.roll = self.mjx
         self._stats["precision"] = settings["precision"]
 
     def sensors(self, state, ctrl):
         return self.mjx.sensors(state, ctrl)
-
-    def _rollout(self, n, ctrl):
-        st, sd, why, self.warm, elapsed = self.mjx(self.model, self.data, self.state, ctrl, self.warm, n)
-        self._stats["engine_s"] += elapsed
-        return st, sd, why

@@ -63,4 +63,5 @@ ENGINE = EngineSpec(
     precision="float32",
     importer=_import,
     in_default_set=False,
+    batch="gyrowheel.engines.mujoco.batch:warp",
 )

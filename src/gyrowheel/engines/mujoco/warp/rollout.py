@@ -130,13 +130,10 @@ class OnWarp:
     def __init__(self, scenario, settings: dict, opts: dict):
         super().__init__(scenario, settings, opts)
         self.device = warp_device(settings["device"])
-        self.warp = WarpRollout(self.model, self.device)
+        # in a batch (engines/batched.py) the batch's device model of nworld worlds, else its own
+        self.warp = WarpRollout(self.model, self.device) if self.member is None else self.member.shared(self)
+        self.roll = self.warp
         self._stats["device"] = self.device
 
     def sensors(self, state, ctrl):
         return self.warp.sensors(state, ctrl)
-
-    def _rollout(self, n, ctrl):
-        st, sd, why, self.warm, elapsed = self.warp(self.model, self.data, self.state, ctrl, self.warm, n)
-        self._stats["engine_s"] += elapsed
-        return st, sd, why

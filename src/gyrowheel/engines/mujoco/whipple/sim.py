@@ -17,6 +17,7 @@ import numpy as np
 
 from ....contract import EngineError, Segment
 from ....runloop import end_row
+from ...batched import member
 from ..common import rollout
 from . import build, mapping
 
@@ -112,6 +113,10 @@ class MujocoWhippleStepper:
         self.k = 0
         self.state = self.state0.copy()
         self.warm = np.zeros((1, m.nv))
+        # the chunk's steps: C MuJoCo's rollout, or a device flavour's (OnWarp, OnMjx), or the
+        # batch this run belongs to (engines/batched.py), which steps it with the others
+        self.roll = rollout
+        self.member = member()
         self.last = None
         self._stats = {"engine_s": 0.0, "steps": 0, "dt": self.dt, "rear_contact_lost_steps": 0,
                        "front_contact_lost_steps": 0}
@@ -128,6 +133,10 @@ class MujocoWhippleStepper:
         mj, m, d = self._mj, self.model, self.data
         mj.mj_setState(m, d, state, self.spec)
         d.ctrl[:] = ctrl
+        mj.mj_forward(m, d)
+        # twice: MuJoCo 4.0's e_kinetic sensor reads the kinetic energy of the data's previous
+        # forward pass (its value after one pass depends on what the data computed before; the
+        # second pass reads this state's: docs/engines/mujoco.md "The energy sensor lags")
         mj.mj_forward(m, d)
         return np.array(d.sensordata)
 
@@ -156,7 +165,8 @@ class MujocoWhippleStepper:
         return Segment(t=np.array([0.0]), x=x, extra=extra)
 
     def _rollout(self, n: int, ctrl: np.ndarray):
-        st, sd, why, self.warm, elapsed = rollout(self.model, self.data, self.state, ctrl, self.warm, n)
+        roll = self.roll if self.member is None else self.member
+        st, sd, why, self.warm, elapsed = roll(self.model, self.data, self.state, ctrl, self.warm, n)
         self._stats["engine_s"] += elapsed
         return st, sd, why
 
