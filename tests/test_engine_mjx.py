@@ -146,3 +146,25 @@ HEADING_03 = 2.10e-4  # rad
 # study part 4: roll 5.6e-17, steer 1.1e-16 rad (float64 rounding: C's RK4 and MJX's agree on the
 # bicycle); 2x of that is below one ulp of summation-order noise, so the bound is 1e-15
 BIKE_02 = {"roll": 1e-15, "steer": 1e-15}
+
+
+def test_a_batch_gives_the_one_by_one_rows(mx):
+    """engines/batched.py through MJX's vmapped chunk (MjxRollout.batch_steps): two runs of
+    paper_robot that differ in u3, 0.03 s (30 steps), the rows of one-by-one runs to 1e-12 rad in
+    q and 1e-10 rad/s in u: XLA compiles the vmapped chunk to other float operations than the
+    one-world chunk (measured over the 30 steps: q apart by at most 9.6e-14 rad, u by 1.5e-11
+    rad/s; about 10x and 7x headroom), not bit for bit as C MuJoCo's and MuJoCo Warp's batches
+    (tests/test_batched.py)."""
+    from gyrowheel.engines.batched import simulate_batch
+
+    base = scenarios.load("paper_robot").with_duration(0.03).to_dict()
+    runs = [scenarios.from_dict({**base, "initial": {**base["initial"], "u3": base["initial"]["u3"] + k}},
+                                source="test") for k in (0.0, 3.0)]
+    one = [engines.simulate("mjx", sc) for sc in runs]
+    many = simulate_batch("mjx", runs)
+    for a, b in zip(one, many):
+        assert not isinstance(b, BaseException), repr(b)
+        assert b.meta["batch"]["worlds"] == 2
+        np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(b.u, a.u, rtol=0, atol=1e-10)
+    assert np.abs(many[0].u[-1] - many[1].u[-1]).max() > 1.0  # the two runs differ
