@@ -292,8 +292,8 @@ def upright_state(p, v: float, roll_rate: float = 0.0, steer_rate: float = 0.0) 
 def columns_rows(X, p, E, R):
     """For many state rows X (n x 11): the energy T + V into E (n) and the dependent rates
     (yaw, pitch, front wheel) into R (n x 3); NaN for a non-finite row. One compiled loop
-    (the per-row Python calls cost ~15 us a row)."""
-    out = np.empty(7)
+    (the per-row Python calls cost ~15 us a row). The pitch and the dependent speeds are solved
+    once a row for both (:func:`energy` and :func:`state_speeds` each solve them)."""
     for i in range(X.shape[0]):
         ok = True
         for j in range(X.shape[1]):
@@ -304,6 +304,8 @@ def columns_rows(X, p, E, R):
             R[i, 0] = R[i, 1] = R[i, 2] = np.nan
             continue
         x = X[i].copy()
-        E[i] = energy(x, p)[2]
-        state_speeds(x, p, out)
-        R[i, 0], R[i, 1], R[i, 2] = out[1], out[3], out[6]
+        thB = pitch(x[3], x[5], x[4], p)
+        u, _, _ = solve_speeds(x[3], thB, x[5], x[8], x[9], x[10], p, x)
+        T, V = gen.energy(x[3], thB, x[5], u[0], u[1], u[2], u[3], u[4], u[5], p)
+        E[i] = T + V
+        R[i, 0], R[i, 1], R[i, 2] = u[0], u[2], u[5]
