@@ -43,10 +43,21 @@ def _same_runs(one, many):
             np.testing.assert_array_equal(b.extra[k], v, err_msg=k)
 
 
-@pytest.mark.parametrize("name, duration, settings", [
+BIT_FOR_BIT = [
     ("mujoco", 0.6, {}),  # three chunks of 0.25 s, the last shorter
     ("mujoco_warp", 0.03, {"device": "cpu"}),  # 30 steps (a step on Warp's CPU device: ~70 ms)
-])
+]
+# engines whose batch is not bit for bit, with the test that bounds their difference instead
+NOT_BIT_FOR_BIT = {"mjx": "tests/test_engine_mjx.py::test_a_batch_gives_the_one_by_one_rows"}
+
+
+def test_every_engine_that_batches_is_checked_here_or_says_where():
+    declared = {n for n in eng.ENGINES if eng.spec(n).batch is not None}
+    assert declared == {n for n, _, _ in BIT_FOR_BIT} | set(NOT_BIT_FOR_BIT)
+    assert {"mujoco", "mujoco_warp"} <= declared  # something is batched
+
+
+@pytest.mark.parametrize("name, duration, settings", BIT_FOR_BIT)
 def test_a_batch_gives_the_one_by_one_rows(name, duration, settings):
     require_engine(name)
     runs = _robots(duration)
