@@ -15,7 +15,6 @@ it and put back).
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
@@ -24,6 +23,7 @@ import dartpy as dart
 from ....contract import Segment
 from ....models.gyrover import kinematics as kin
 from ....models.gyrover.packed import friction_at, hold_inputs, inputs_at, pack
+from ..stepping import GridSteps
 from . import mapping
 from .build import ROTOR_DOF, TILT_DOF, WHEEL_DOF, build_world, detector_margin
 
@@ -32,7 +32,7 @@ __all__ = ["DartStepper"]
 HEADING, LEAN = 3, 4  # generalized coordinates of q1, q2
 
 
-class DartStepper:
+class DartStepper(GridSteps):
     """See the module docstring; ``settings`` are the effective ones."""
 
     chunk = 0.05  # simulated s per advance: a state at every sample time inside
@@ -69,15 +69,6 @@ class DartStepper:
         self.set_state(jpos, jvel)
         self.jpos0, self.jvel0 = jpos, jvel
         self.initial_contact_depth = self.contact_depth(check=True)
-
-    def set_state(self, jpos, jvel):
-        """Put the generalized state [xC, yC, zC, q1, q2, q3, (q7, q8)] into the engine."""
-        self.sk.setPositions(np.asarray(jpos, dtype=float))
-        self.sk.setVelocities(np.asarray(jvel, dtype=float))
-
-    def joint_state(self):
-        """(positions, velocities) [xC, yC, zC, q1, q2, q3, (q7, q8)] as DART holds them."""
-        return np.array(self.sk.getPositions()), np.array(self.sk.getVelocities())
 
     def contact_depth(self, check: bool = False) -> float:
         """The deepest penetration of DART's contacts (m, > 0 inside; nan: none) of the last step
@@ -139,34 +130,6 @@ class DartStepper:
             sk.setCommand(TILT_DOF, (inputs_at(t + h, p)[0] - sk.getPosition(TILT_DOF)) / h)
             if self.motor:
                 sk.setCommand(ROTOR_DOF, self.Omega)
-
-    def _step_to(self, t_goal: float) -> None:
-        """Step from self.t to t_goal on the grid n dt: whole steps, and a shorter one onto
-        t_goal when it is off the grid (the next step then goes back onto the grid)."""
-        dt, w, st = self.dt, self.world, self._stats
-        t0 = time.perf_counter()
-        k = 0
-        while t_goal - self.t > 1e-9 * dt:
-            n_next = self.n + 1  # self.t lies in [n dt, (n + 1) dt)
-            t_next = n_next * dt
-            if t_next > t_goal + 1e-9 * dt:  # t_goal is off the grid: a shorter step onto it
-                t_next = t_goal
-            h = t_next - self.t
-            self._commands(self.t, h)
-            if abs(h - dt) > 1e-9 * dt:
-                w.setTimeStep(h)
-                w.step()
-                w.setTimeStep(dt)
-                st["off_grid_steps"] += 1
-            else:
-                w.step()
-            k += 1
-            if abs(t_next - n_next * dt) <= 1e-9 * dt:
-                self.n, self.t = n_next, n_next * dt
-            else:
-                self.t = t_next
-        st["engine_s"] += time.perf_counter() - t0
-        st["steps"] += k
 
     def _row(self, t: float, jp, jv):
         q7 = inputs_at(t, self.p)[0] if self.bare else None

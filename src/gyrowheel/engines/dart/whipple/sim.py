@@ -15,13 +15,13 @@ domain), which the run loop then locates; a non-finite state ends the run with `
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 import dartpy as dart
 
 from ....contract import Segment
+from ..stepping import GridSteps
 from . import mapping
 from .build import RIMS, build_world, detector_margin
 
@@ -31,7 +31,7 @@ N_ROW = 11
 INPUT_DOFS = (mapping.J["roll"], mapping.J["steer"], mapping.J["rear_wheel"])  # T_phi, T_delta, T_theta
 
 
-class DartWhippleStepper:
+class DartWhippleStepper(GridSteps):
     """One run of the DART bicycle on a scenario (settings: the engine's and the bicycle's, checked)."""
 
     chunk = 0.05  # simulated s per advance: a state at every sample time inside
@@ -66,13 +66,6 @@ class DartWhippleStepper:
         self.set_state(jpos, jvel)
         self.jpos0, self.jvel0 = jpos, jvel
         self.initial_depth = self.contact_depths(check=True)
-
-    def set_state(self, jpos, jvel):
-        self.sk.setPositions(np.asarray(jpos, dtype=float))
-        self.sk.setVelocities(np.asarray(jvel, dtype=float))
-
-    def joint_state(self):
-        return np.array(self.sk.getPositions()), np.array(self.sk.getVelocities())
 
     def contact_depths(self, check: bool = False) -> dict:
         """{rear, front}: the deepest penetration of DART's contacts of each rim with the ground
@@ -119,36 +112,11 @@ class DartWhippleStepper:
     def set_inputs(self, t: float, T_phi: float = 0.0, T_delta: float = 0.0, T_theta: float = 0.0) -> None:
         self.torques = (float(T_phi), float(T_delta), float(T_theta))
 
-    def _step_to(self, t_goal: float) -> None:
-        """Step from self.t to t_goal on the grid n dt: whole steps, and a shorter one onto
-        t_goal when it is off the grid (the next step then goes back onto the grid)."""
-        dt, w, sk, st = self.dt, self.world, self.sk, self._stats
-        push = any(self.torques)
-        t0 = time.perf_counter()
-        k = 0
-        while t_goal - self.t > 1e-9 * dt:
-            n_next = self.n + 1
-            t_next = n_next * dt
-            if t_next > t_goal + 1e-9 * dt:
-                t_next = t_goal
-            h = t_next - self.t
-            if push:
-                for dof, tau in zip(INPUT_DOFS, self.torques):
-                    sk.setCommand(dof, tau)
-            if abs(h - dt) > 1e-9 * dt:
-                w.setTimeStep(h)
-                w.step()
-                w.setTimeStep(dt)
-                st["off_grid_steps"] += 1
-            else:
-                w.step()
-            k += 1
-            if abs(t_next - n_next * dt) <= 1e-9 * dt:
-                self.n, self.t = n_next, n_next * dt
-            else:
-                self.t = t_next
-        st["engine_s"] += time.perf_counter() - t0
-        st["steps"] += k
+    def _commands(self, t: float, h: float) -> None:
+        """The held input torques of the step from t to t + h (GridSteps)."""
+        if any(self.torques):
+            for dof, tau in zip(INPUT_DOFS, self.torques):
+                self.sk.setCommand(dof, tau)
 
     def rows(self, jp, jv, depths):
         """(rows (N, 11), extra) of N joint states and their contact depths ({rear, front}: (N,))."""
