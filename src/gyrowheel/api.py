@@ -202,7 +202,8 @@ def compare(scenario, engines=None, *, duration: float | None = None, sample: fl
     if engines is None:  # as the CLI: every installed engine that runs the scenario
         from . import engines as _engines
 
-        names = [n for n in capabilities.supporting(sc) if _engines.is_available(n)[0]]
+        names = [n for n in capabilities.supporting(sc)
+                 if _engines.spec(n).in_default_set and _engines.is_available(n)[0]]
     else:
         names = [engines] if isinstance(engines, str) else engines
         capabilities.preflight(sc, names)

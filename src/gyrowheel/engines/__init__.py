@@ -37,6 +37,7 @@ ENGINES = {
     "mujoco_warp": "gyrowheel.engines.mujoco.warp",
     "mjx": "gyrowheel.engines.mujoco.mjx",
     "dart": "gyrowheel.engines.dart",
+    "newton": "gyrowheel.engines.newton",
 }
 
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from . import kinematics as kin
 
-__all__ = ["Rim", "to_chain", "from_chain", "wheel_pose", "N_DOF", "roundtrip_error", "roundtrip_states"]
+__all__ = ["Rim", "EllipsoidRim", "to_chain", "from_chain", "wheel_pose", "N_DOF", "roundtrip_error", "roundtrip_states"]
 
 N_DOF = 8  # [xC, yC, zC, q1, q2, q3, q7, q8]
 
@@ -70,7 +70,38 @@ class Rim:
         return np.asarray(x_C) + self.offset(q2, kin.R_AB(q1, q2))
 
 
-def to_chain(q, u, Rw, *, rim: Rim | None = None, Omega=0.0, q7d=0.0, q8=0.0, n_dof=N_DOF):
+@dataclass(frozen=True)
+class EllipsoidRim:
+    """An engine's contact rim as an ellipsoid about b3, semi-axes (R, R, ``hw``) (MuJoCo's and
+    Newton's knife-edge stand-in): its lowest point is where its support along -a_z is attained.
+    The same members as :class:`Rim`."""
+
+    R: float
+    hw: float
+
+    def height(self, q2):
+        """Height of C* when the rim touches the ground: the ellipsoid's support along a_z."""
+        q2 = np.asarray(q2, dtype=float)
+        return np.sqrt((self.R * np.cos(q2)) ** 2 + (self.hw * np.sin(q2)) ** 2)
+
+    def dz(self, q2, Rw):
+        """Height of C* above the knife edge's Rw cos q2 when the rim touches."""
+        return self.height(q2) - Rw * np.cos(np.asarray(q2, dtype=float))
+
+    def offset(self, q2, RB):
+        """The rim's lowest point relative to C* (A coordinates), given R_AB: -A^2 n / h, with n the
+        ground normal in the ellipsoid's axes and h its support."""
+        q2 = np.asarray(q2, dtype=float)[..., None]
+        c, s = np.cos(q2), np.sin(q2)
+        h = np.sqrt((self.R * c) ** 2 + (self.hw * s) ** 2)
+        return -(self.R ** 2 * c * RB[..., :, 1] + self.hw ** 2 * s * RB[..., :, 2]) / h
+
+    def lowest(self, q1, q2, x_C):
+        """The rim's lowest point (the engine's contact point) in A."""
+        return np.asarray(x_C) + self.offset(q2, kin.R_AB(q1, q2))
+
+
+def to_chain(q, u, Rw, *, rim: "Rim | EllipsoidRim | None" = None, Omega=0.0, q7d=0.0, q8=0.0, n_dof=N_DOF):
     """(joint positions, joint velocities), each (n_dof,), of the paper state q = q1..q5, q7 and
     u = u1..u3, the wheel resting on its ``rim`` (default: the knife edge) without slip."""
     rim = rim or Rim(Rw)
@@ -103,8 +134,11 @@ def from_chain(jpos, jvel, Rw, *, rim: Rim | None = None, q7=None):
     rim = rim or Rim(Rw)
     jpos = np.asarray(jpos, dtype=float)
     jvel = np.asarray(jvel, dtype=float)
-    if jpos.ndim == 1:
+    if jpos.ndim == 1 and isinstance(rim, Rim):
         return _from_chain_row(jpos, jvel, Rw, rim, q7)
+    if jpos.ndim == 1:
+        q, u, extra = from_chain(jpos[None], jvel[None], Rw, rim=rim, q7=q7)
+        return q[0], u[0], {k: float(v[0]) for k, v in extra.items()}
     q1, q2, q3 = jpos[..., 3], jpos[..., 4], jpos[..., 5]
     RB = kin.R_AB(q1, q2)
     w_C = _wheel_rate(jvel, RB)

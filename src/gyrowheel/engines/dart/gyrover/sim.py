@@ -23,6 +23,7 @@ import dartpy as dart
 from ....contract import Segment
 from ....models.gyrover import kinematics as kin
 from ....models.gyrover.packed import friction_at, hold_inputs, inputs_at, pack
+from ...sampled import StepsToSamples, rows_segment
 from ..stepping import GridSteps
 from . import mapping
 from .build import ROTOR_DOF, TILT_DOF, WHEEL_DOF, build_world, detector_margin
@@ -32,7 +33,7 @@ __all__ = ["DartStepper"]
 HEADING, LEAN = 3, 4  # generalized coordinates of q1, q2
 
 
-class DartStepper(GridSteps):
+class DartStepper(StepsToSamples, GridSteps):
     """See the module docstring; ``settings`` are the effective ones."""
 
     chunk = 0.05  # simulated s per advance: a state at every sample time inside
@@ -145,32 +146,8 @@ class DartStepper(GridSteps):
         jp, jv = self.joint_state()
         x, extra = self._row(0.0, jp, jv)
         extra["contact_depth"] = self.initial_contact_depth
-        return _segment([0.0], [x], [extra])
-
-    def advance(self, t_target: float, t_want: np.ndarray) -> Segment:
-        """Step to every wanted sample time up to t_target, a state at each."""
-        goals = [float(t) for t in t_want if self.t + 1e-12 < t < t_target - 1e-12 * max(1.0, t_target)] + [t_target]
-        times, rows, extras = [], [], []
-        for g in goals:
-            self._step_to(g)
-            jp, jv = self.joint_state()
-            x, extra = self._row(g, jp, jv)
-            times.append(g)
-            rows.append(x)
-            extras.append(extra)
-            if not (np.all(np.isfinite(x)) and abs(x[1]) < self.fall):
-                break  # fell or not finite: the run loop stops here
-        return _segment(times, rows, extras)
+        return rows_segment([0.0], [x], [extra])
 
     def stats(self) -> dict:
         return dict(self._stats)
-
-
-def _segment(times, rows, extras) -> Segment:
-    if not rows:
-        return Segment(t=np.zeros(0), x=np.zeros((0, 9)))
-    keys = extras[0].keys()
-    return Segment(t=np.asarray(times, dtype=float), x=np.vstack(rows),
-                   extra={k: np.array([e.get(k, math.nan) for e in extras]) for k in keys})
-
 

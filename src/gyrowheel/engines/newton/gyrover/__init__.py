@@ -1,0 +1,1 @@
+"""The robot (model ``gyrover``) built with Newton's ModelBuilder: build.py, mapping.py, bodies.py, sim.py."""
