@@ -16,6 +16,7 @@ import sys
 import numpy as np
 import pytest
 from conftest import require_engine
+from chain_helpers import chain_mass_matrix
 
 from gyrowheel import engines, metrics, scenarios
 from gyrowheel.contract import EngineError, EngineUnavailable, SettingsError
@@ -90,30 +91,6 @@ def _rot(qxyzw):
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def _mass_matrix(q, p, n):
-    """Joint-space mass matrix of [xC, yC, zC, q1, q2, q3, q7, q8] from body Jacobians built on
-    gyrowheel.models.gyrover.kinematics (independent of Newton): w_B = q1d a_z - q2d b1,
-    w_C = w_B + q3d b3, w_G = w_B - q7d b1 + q8d f3, every mass at C*."""
-    from gyrowheel.models.gyrover import kinematics as kin
-
-    q1, q2, q3 = q[3], q[4], q[5]
-    q7, q8 = (q[6], q[7]) if n == 8 else (0.0, 0.0)
-    RB = kin.R_AB(q1, q2)
-    az = np.array([0.0, 0.0, 1.0])
-    JB = np.zeros((3, 8))
-    JB[:, 3], JB[:, 4] = az, -RB[:, 0]
-    JC = JB.copy()
-    JC[:, 5] = RB[:, 2]
-    JG = JB.copy()
-    JG[:, 6], JG[:, 7] = -RB[:, 0], kin.R_AF(q1, q2, q7)[:, 2]
-    RC, RG = kin.R_AC(q1, q2, q3), kin.R_AG(q1, q2, q7, q8)
-    IC = RC @ np.diag([p.I_C, p.I_C, 2 * p.I_C]) @ RC.T
-    IG = RG @ np.diag([p.I_G, p.I_G, 2 * p.I_G]) @ RG.T
-    M = JC.T @ IC @ JC + JG.T @ IG @ JG
-    M[:3, :3] += p.M * np.eye(3)
-    return M[:n, :n]
-
-
 # Newton's composite-rigid-body mass matrix (Featherstone's H, float32) against the float64 one
 # above: measured max |difference| 1.4e-7 to 4.74e-7 of the largest entry (8.05 kg) at these states
 # (paper_robot, paper_disk; float32 sums of products); 4x headroom
@@ -129,7 +106,7 @@ def test_mass_matrix_at_asymmetric_states(E, name):
     assert n == (6 if name == "paper_disk" else 8)
     for q in QS:
         M = sim.mass_matrix(q[:n])
-        np.testing.assert_allclose(M, _mass_matrix(np.array(q), sc.params, n), rtol=0,
+        np.testing.assert_allclose(M, chain_mass_matrix(np.array(q), sc.params, n), rtol=0,
                                    atol=4 * MASS_ERR * np.abs(M).max())
 
 
@@ -141,7 +118,7 @@ def test_mass_matrix_at_uneven_parameters(E):
     sc = dataclasses.replace(sc, params=sc.params.replace(Mw=1.7, Mp=3.1, Mg=2.9, Rw=0.21, Rg=0.07))
     sim = _make(E, sc, solver="featherstone")
     M = sim.mass_matrix(QS[0])
-    np.testing.assert_allclose(M, _mass_matrix(np.array(QS[0]), sc.params, 8), rtol=0,
+    np.testing.assert_allclose(M, chain_mass_matrix(np.array(QS[0]), sc.params, 8), rtol=0,
                                atol=4 * MASS_ERR * np.abs(M).max())
     assert sim.rim.R == 0.21 and float(sim.model.shape_scale.numpy()[0][0]) == np.float32(0.21)
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import require_engine
+from chain_helpers import chain_mass_matrix
 
 
 @pytest.fixture(scope="module")
@@ -76,30 +77,6 @@ def test_bare_disk_rotor_is_a_point_mass(E, pb):
     sim.close()
 
 
-def _mass_matrix(q, p, n):
-    """Joint-space mass matrix of the chain [xC, yC, zC, q1, q2, q3, q7, q8] from body Jacobians
-    built on gyrowheel.models.gyrover.kinematics (independent of PyBullet): w_B = q1d a_z - q2d b1,
-    w_C = w_B + q3d b3, w_G = w_B - q7d b1 + q8d f3, every mass at C*."""
-    from gyrowheel.models.gyrover import kinematics as kin
-
-    q1, q2, q3 = q[3], q[4], q[5]
-    q7, q8 = (q[6], q[7]) if n == 8 else (0.0, 0.0)
-    RB = kin.R_AB(q1, q2)
-    az = np.array([0.0, 0.0, 1.0])
-    JB = np.zeros((3, 8))
-    JB[:, 3], JB[:, 4] = az, -RB[:, 0]
-    JC = JB.copy()
-    JC[:, 5] = RB[:, 2]
-    JG = JB.copy()
-    JG[:, 6], JG[:, 7] = -RB[:, 0], kin.R_AF(q1, q2, q7)[:, 2]
-    RC, RG = kin.R_AC(q1, q2, q3), kin.R_AG(q1, q2, q7, q8)
-    IC = RC @ np.diag([p.I_C, p.I_C, 2 * p.I_C]) @ RC.T
-    IG = RG @ np.diag([p.I_G, p.I_G, 2 * p.I_G]) @ RG.T
-    M = JC.T @ IC @ JC + JG.T @ IG @ JG
-    M[:3, :3] += p.M * np.eye(3)
-    return M[:n, :n]
-
-
 @pytest.mark.parametrize("name", ["paper_robot", "paper_disk"])
 def test_mass_matrix_against_independent(E, pb, name):
     sc = _sc(name)
@@ -107,7 +84,7 @@ def test_mass_matrix_against_independent(E, pb, name):
     n = sim.n_dof
     for q in ([0.3, -0.2, 0.15, 0.7, 0.35, -1.1, 0.25, 2.0], [-1.0, 2.0, 0.1, -2.5, -0.6, 4.0, -0.4, -1.3]):
         M = np.array(pb.calculateMassMatrix(sim.body, q[:n], physicsClientId=sim.cid))
-        np.testing.assert_allclose(M, _mass_matrix(np.array(q), sc.params, n), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(M, chain_mass_matrix(np.array(q), sc.params, n), rtol=0, atol=1e-15)
     sim.close()
 
 
