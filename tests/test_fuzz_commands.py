@@ -1567,6 +1567,79 @@ def test_defect_signal_during_an_import_is_not_a_traceback(tmp_path, module, sig
         assert not table.exists() or not bn.complete_keys(bn.load_rows(table, warn=lambda m: None))
 
 
+# a signal that lands inside a finalizer (a CI run: a Ctrl-C inside llvmlite's ObjectRef.__del__
+# during `compare`, printed as "Exception ignored ... KeyboardInterrupt", and the run went on to exit 0):
+# an object whose __del__ signals the process and stays in __del__ a while, so the handler runs there
+_SIGNAL_IN_FINALIZER = r"""
+import os, signal, sys, time
+from gyrowheel import _interrupts
+_interrupts.install()
+_interrupts.stop_deferring()
+
+class Finalized:
+    def __del__(self):
+        os.kill(os.getpid(), signal.SIGINT)
+        t = time.perf_counter()
+        while time.perf_counter() - t < 0.05:  # the handler runs here, inside __del__
+            pass
+
+x = Finalized()
+try:
+    del x
+    t = time.perf_counter()
+    while time.perf_counter() - t < 2.0:
+        time.sleep(0.001)
+    print("not interrupted")
+except KeyboardInterrupt:
+    print("interrupted after the finalizer")
+"""
+
+
+def test_defect_signal_inside_a_finalizer_is_delivered_after_it():
+    p = subprocess.run([sys.executable, "-c", _SIGNAL_IN_FINALIZER], capture_output=True, text=True, timeout=60)
+    assert "Exception ignored" not in p.stderr and "Traceback" not in p.stderr, p.stderr[-1500:]
+    assert p.stdout.strip() == "interrupted after the finalizer", (p.stdout, p.stderr[-500:])
+
+
+def test_defect_signal_inside_a_finalizer_during_a_run_stops_the_run():
+    """Inside engines.simulate (its own handler): a finalizer that signals the process from the
+    run loop's controller tick (between two advances) stops the run at the next advance, and
+    simulate raises KeyboardInterrupt; nothing is raised inside __del__ (before: the handler
+    raised there too, an "Exception ignored" on stderr, though the recorded signal stopped the run)."""
+    from gyrowheel import engines, scenarios
+
+    class Finalized:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            t = time.perf_counter()
+            while time.perf_counter() - t < 0.05:
+                pass
+
+    class Controller:
+        rate_hz = 100.0
+        calls = 0
+
+        def __call__(self, t, x):
+            Controller.calls += 1
+            if Controller.calls == 3:
+                obj = Finalized()
+                del obj  # the handler runs inside __del__
+            return 0.0, 0.0
+
+    import threading
+
+    assert threading.current_thread() is threading.main_thread()
+    lost, hook = [], sys.unraisablehook
+    sys.unraisablehook = lost.append  # what Python prints as "Exception ignored in ..."
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            engines.simulate("kane", scenarios.load("paper_robot"), duration=1.0, controller=Controller())
+    finally:
+        sys.unraisablehook = hook
+    assert not lost, [(u.exc_type, u.object) for u in lost]
+    assert Controller.calls < 10  # it stopped at the tick after the signal, not at the end (100 ticks)
+
+
 # fixed: defect D15 (was an xfail; now a regression test): the manifest records each file's SHA-256,
 # and only a file whose content is still what the tool wrote is ever deleted
 @pytest.mark.parametrize("case", ["forged-digest", "old-list-form", "stale-unchanged", "stale-edited"])

@@ -6,7 +6,9 @@ traceback instead of an interruption (fuzzing defect D13, docs/reliability.md). 
 polls every 10 ms with SIGALRM until no import is on the stack, then raises what the usual
 handler raises: KeyboardInterrupt for Ctrl-C, :class:`Terminated` for SIGTERM, which the command
 turns into exit 130 or 143. A second signal inside the same import ends the process at once
-with that exit code (the user insists; nothing is written while modules load). Outside an import the exception is raised at once, as Python's own handler does.
+with that exit code (the user insists; nothing is written while modules load). Outside an import the exception is raised at once, as Python's own handler does, except inside a finalizer
+(a ``__del__``: there it would be printed and lost): such a signal is delivered again 10 ms later,
+when the finalizer has returned (:func:`deliver_later`).
 
 Installed by ``gyrowheel/__init__.py`` when the process is the ``gyrowheel`` script, by
 ``gyrowheel/__main__.py`` for ``python -m gyrowheel``, both before anything else of the package is
@@ -22,7 +24,7 @@ from __future__ import annotations
 
 import signal
 
-__all__ = ["Terminated", "install"]
+__all__ = ["Terminated", "install", "deliver_later", "in_finalizer"]
 
 
 class Terminated(KeyboardInterrupt):
@@ -30,6 +32,7 @@ class Terminated(KeyboardInterrupt):
 
 
 _pending: list = []  # the exception class of a deferred signal
+_late: list = []  # a signal that landed inside a finalizer, to deliver again when it has returned
 _state = {"defer": True}  # deferral is for the start-up imports only (stop_deferring when the command runs)
 
 
@@ -42,12 +45,35 @@ def _in_import(frame) -> bool:
     return False
 
 
+def in_finalizer(frame) -> bool:
+    """Whether the interrupted code runs inside a finalizer (a ``__del__`` or a weakref
+    finalizer on the stack): an exception raised there is printed as "Exception ignored" and
+    lost, so the run would go on as if no signal had come (fuzzing: a Ctrl-C inside llvmlite's
+    ObjectRef.__del__ during a compare, exit 0 and a traceback on stderr)."""
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name == "__del__" or (code.co_name == "__call__" and code.co_filename.endswith("weakref.py")):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def deliver_later(signum: int) -> None:
+    """Deliver ``signum`` again 10 ms from now, when no finalizer runs (SIGALRM, then
+    ``signal.raise_signal``: the handler in place then decides, e.g. a run's own)."""
+    _late[:] = [signum]
+    signal.setitimer(signal.ITIMER_REAL, 0.01)
+
+
 def _exception(signum: int):
     return Terminated if signum == signal.SIGTERM else KeyboardInterrupt
 
 
 def _on_signal(signum, frame):
     exc = _exception(signum)
+    if in_finalizer(frame):
+        deliver_later(signum)
+        return
     importing = _state["defer"] and _in_import(frame)
     if not importing:  # at once, as Python's own handler
         _pending.clear()
@@ -65,6 +91,14 @@ def _on_signal(signum, frame):
 
 
 def _on_alarm(signum, frame):
+    if _late:
+        if in_finalizer(frame):
+            signal.setitimer(signal.ITIMER_REAL, 0.01)
+            return
+        late = _late.pop()
+        _late.clear()
+        signal.raise_signal(late)
+        return
     if not _pending:
         return
     if _in_import(frame):
@@ -82,7 +116,7 @@ def stop_deferring() -> None:
     imports is raised now."""
     _state["defer"] = False
     try:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.setitimer(signal.ITIMER_REAL, 0.0 if not _late else 0.01)
     except (ValueError, OSError):
         pass
     if _pending:
@@ -111,6 +145,7 @@ def install():
     def restore():
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         _pending.clear()
+        _late.clear()
         _state["defer"] = True
         for s, h in old.items():
             if h is not None:

@@ -182,9 +182,13 @@ def _interrupts():
         return
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
+    from .._interrupts import in_finalizer
+
     def handler(signum, frame):
         guard["hit"].append((signum, old.get(signum)))
-        if guard["deferred"]:
+        # inside an advance, or inside a finalizer (where a raise is printed and lost): the run
+        # loop stops after the advance, and simulate raises then (_reraise)
+        if guard["deferred"] or in_finalizer(frame):
             return
         prev = old.get(signum)
         if callable(prev):
