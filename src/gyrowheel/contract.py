@@ -127,7 +127,10 @@ class EngineSpec:
     in_default_set: bool = True
     # "module:function(n_worlds, settings, **options) -> Batcher": the engine steps many scenarios
     # at once (engines/batched.py); None: one by one. ``batch_worlds``: how many grid points a sweep
-    # sends to one batched call (its batches of tasks hold that many points of this engine)
+    # sends to one batched call (its batches of tasks hold that many points of this engine). 64:
+    # where a MuJoCo Warp step on the CPU still costs about one world's (70.9 ms at 1 world, 78.6 ms
+    # at 64, 174 ms at 512: docs/engines/mujoco_warp.md "Cost"; 31x the one-by-one points per
+    # second at 64, docs/bench.md "Batched runs")
     batch: str | None = None
     batch_worlds: int = 64
     # fills the settings a user did not give (name -> string or value) before they are checked:
